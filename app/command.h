@@ -1,0 +1,51 @@
+// Subcommand registry for the sketchanim executable. Each app/cmd_<name>.cpp
+// registers itself with a static Registrar, so adding a command never edits
+// main.cpp. A command's setup function adds its options to the CLI11
+// subcommand and returns the action to run after parsing; the action returns
+// the exit code. Throw sketchanim::InputError for bad input (exit 1, one line).
+#pragma once
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace sketchanim::app {
+
+/// What every command may use: verbosity and progress/warning output on stderr.
+struct Context {
+  bool verbose = false;
+  bool stderrIsTty = false;
+  /// Progress of a long stage, drawn on one line when stderr is a terminal
+  /// (or printed every 10% with --verbose); silent otherwise.
+  void progress(const std::string& stage, double fraction);
+  /// Ends a progress line (if any) so the next message starts clean.
+  void endProgress();
+  /// Informational line, shown with --verbose or on a terminal.
+  void info(const std::string& message);
+  /// A warning: always printed on stderr as "warning: ...".
+  void warn(const std::string& message);
+
+ private:
+  bool progressOpen_ = false;
+  int lastTenth_ = -1;
+};
+
+using Action = std::function<int()>;
+using Setup = std::function<Action(CLI::App& sub, Context& ctx)>;
+
+struct Command {
+  std::string name;
+  std::string description;
+  int order;  // position in --help
+  Setup setup;
+};
+
+std::vector<Command>& registry();
+
+struct Registrar {
+  Registrar(std::string name, std::string description, int order, Setup setup) {
+    registry().push_back({std::move(name), std::move(description), order, std::move(setup)});
+  }
+};
+
+}  // namespace sketchanim::app

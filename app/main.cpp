@@ -1,0 +1,113 @@
+// sketchanim: animate a hand-drawn sketch with the motion of a video.
+// Exit codes: 0 success, 1 bad input (one line naming the file), 2 bad usage.
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <opencv2/core/utility.hpp>
+
+#include "command.h"
+#include "sketchanim/error.h"
+
+namespace sketchanim::app {
+
+std::vector<Command>& registry() {
+  static std::vector<Command> commands;
+  return commands;
+}
+
+void Context::progress(const std::string& stage, double fraction) {
+  fraction = std::clamp(fraction, 0.0, 1.0);
+  if (stderrIsTty) {
+    int pct = static_cast<int>(fraction * 100.0 + 0.5);
+    std::fprintf(stderr, "\r%-24s %3d%%", stage.c_str(), pct);
+    std::fflush(stderr);
+    progressOpen_ = true;
+  } else if (verbose) {
+    int tenth = static_cast<int>(fraction * 10.0);
+    if (tenth != lastTenth_) {
+      std::fprintf(stderr, "%s %d%%\n", stage.c_str(), tenth * 10);
+      lastTenth_ = tenth;
+    }
+  }
+  if (fraction >= 1.0) lastTenth_ = -1;
+}
+
+void Context::endProgress() {
+  if (progressOpen_) {
+    std::fputc('\n', stderr);
+    progressOpen_ = false;
+  }
+}
+
+void Context::info(const std::string& message) {
+  if (!verbose && !stderrIsTty) return;
+  endProgress();
+  std::fprintf(stderr, "%s\n", message.c_str());
+}
+
+void Context::warn(const std::string& message) {
+  endProgress();
+  std::fprintf(stderr, "warning: %s\n", message.c_str());
+}
+
+}  // namespace sketchanim::app
+
+int main(int argc, char** argv) {
+  using namespace sketchanim::app;
+  cv::setNumThreads(2);
+  Context ctx;
+  ctx.stderrIsTty = ::isatty(STDERR_FILENO) != 0;
+
+  CLI::App app{"sketchanim " SKETCHANIM_VERSION
+               ": animate a hand-drawn sketch with the motion of a video"};
+  app.set_version_flag("--version", std::string(SKETCHANIM_VERSION));
+  app.require_subcommand(1);
+  app.fallthrough();
+  app.add_flag("-v,--verbose", ctx.verbose, "Print progress and details on stderr");
+
+  auto& commands = registry();
+  std::sort(commands.begin(), commands.end(),
+            [](const Command& a, const Command& b) { return a.order < b.order; });
+  std::vector<std::pair<CLI::App*, Action>> actions;
+  for (auto& c : commands) {
+    CLI::App* sub = app.add_subcommand(c.name, c.description);
+    sub->fallthrough();
+    actions.emplace_back(sub, c.setup(*sub, ctx));
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+
+  for (auto& [sub, action] : actions) {
+    if (!sub->parsed()) continue;
+    try {
+      int code = action();
+      ctx.endProgress();
+      return code;
+    } catch (const sketchanim::InputError& e) {
+      ctx.endProgress();
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 1;
+    } catch (const std::bad_alloc&) {
+      ctx.endProgress();
+      std::fprintf(stderr, "error: out of memory (input too large?)\n");
+      return 1;
+    } catch (const cv::Exception& e) {
+      ctx.endProgress();
+      std::fprintf(stderr, "error: %s\n", e.err.c_str());
+      return 1;
+    } catch (const std::exception& e) {
+      ctx.endProgress();
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 1;
+    }
+  }
+  return 2;
+}

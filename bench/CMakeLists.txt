@@ -1,0 +1,7 @@
+find_package(benchmark REQUIRED)
+# Speed: one Google Benchmark executable over every stage (bench/*_bench.cpp).
+file(GLOB SKETCHANIM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+add_executable(sketchanim_bench ${SKETCHANIM_BENCH_SOURCES})
+target_compile_options(sketchanim_bench PRIVATE -Wall -Wextra)
+target_link_libraries(sketchanim_bench PRIVATE sketchanim_core benchmark::benchmark benchmark::benchmark_main)
+set_target_properties(sketchanim_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

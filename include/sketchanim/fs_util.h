@@ -1,0 +1,50 @@
+// File-system helpers shared by every command: safe output (temporary name in
+// the target folder, renamed when complete), refusing to overwrite inputs,
+// reading whole text files with clear errors.
+#pragma once
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace sketchanim {
+
+/// Reads a whole file. Throws InputError("<path>: ...") if it is missing,
+/// a directory, unreadable, or larger than maxBytes.
+std::string readTextFile(const std::string& path, std::size_t maxBytes = 256u << 20);
+
+/// True when a and b name the same existing file (or the same path text).
+bool samePath(const std::filesystem::path& a, const std::filesystem::path& b);
+
+/// Throws InputError("<out>: output would overwrite input ...") when out is
+/// one of inputs, and InputError when out's folder does not exist.
+void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs);
+
+/// An output file written under a temporary name beside its final name and
+/// renamed onto it by commit(). If commit() is never called (an exception, a
+/// failed write), the destructor removes the temporary file, so no partial
+/// output ever stands under the final name.
+class AtomicOutput {
+ public:
+  /// Picks the temporary name "<dir>/.<name>.tmp-<pid>-<n><ext>" (keeping the
+  /// extension so encoders that look at it still work).
+  explicit AtomicOutput(std::string finalPath);
+  ~AtomicOutput();
+  AtomicOutput(const AtomicOutput&) = delete;
+  AtomicOutput& operator=(const AtomicOutput&) = delete;
+
+  const std::string& tempPath() const { return temp_; }
+  const std::string& finalPath() const { return final_; }
+  /// Renames the temporary onto the final name. Throws InputError on failure.
+  void commit();
+
+ private:
+  std::string final_;
+  std::string temp_;
+  bool committed_ = false;
+};
+
+/// Writes text to path atomically (AtomicOutput). Throws InputError on failure
+/// (missing folder, read-only folder, disk full).
+void writeTextFileAtomic(const std::string& path, const std::string& text);
+
+}  // namespace sketchanim

@@ -1,0 +1,31 @@
+// Shared test helpers: a fresh temporary folder per test, running the
+// sketchanim binary and capturing its exit code and stderr, file hashing.
+#pragma once
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace sketchanim::testing {
+
+/// A fresh empty folder under the build tree for the current test
+/// (<build>/test_tmp/<suite>.<test>), removed and re-created on each call.
+std::filesystem::path freshTempDir();
+
+struct CliResult {
+  int exitCode = -1;
+  std::string out;  ///< stdout
+  std::string err;  ///< stderr
+};
+
+/// Runs the built sketchanim binary with the given arguments (no shell).
+CliResult runCli(const std::vector<std::string>& args);
+
+/// Writes bytes to a file (creating it).
+void writeFile(const std::filesystem::path& path, const std::string& bytes);
+/// Reads a whole file as bytes ("" if missing).
+std::string readFile(const std::filesystem::path& path);
+
+/// Names of the entries in a folder, sorted.
+std::vector<std::string> listDir(const std::filesystem::path& dir);
+
+}  // namespace sketchanim::testing
