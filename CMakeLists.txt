@@ -14,6 +14,11 @@ option(SKETCHANIM_TESTS "Build the tests" ${SKETCHANIM_TOP})
 option(SKETCHANIM_BENCH "Build the benchmarks" ${SKETCHANIM_TOP})
 option(SKETCHANIM_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 
+# GCC 12 reports a false -Wrestrict for "literal" + std::string (GCC bug 105651).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-restrict)
+endif()
+
 if(SKETCHANIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -24,7 +29,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CGAL REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(httplib QUIET)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB IMPORTED_TARGET cpp-httplib)
 find_package(Threads REQUIRED)
 
 # The library: every stage in src/ (one header per stage in include/sketchanim/).
@@ -41,8 +47,8 @@ file(GLOB SKETCHANIM_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/app/*.c
 add_executable(sketchanim ${SKETCHANIM_APP_SOURCES})
 target_compile_options(sketchanim PRIVATE -Wall -Wextra)
 target_link_libraries(sketchanim PRIVATE sketchanim_core CLI11::CLI11)
-if(httplib_FOUND)
-  target_link_libraries(sketchanim PRIVATE httplib::httplib)
+if(HTTPLIB_FOUND)
+  target_link_libraries(sketchanim PRIVATE PkgConfig::HTTPLIB)
   target_compile_definitions(sketchanim PRIVATE SKETCHANIM_HAVE_HTTPLIB=1)
 endif()
 set_target_properties(sketchanim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds, and runs every test.
+#   bash scripts/test.sh              Release build in build/, all tests (ctest)
+#   bash scripts/test.sh --sanitize   Debug -O1 build with ASan+UBSan in build-asan/, unit tests
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+jobs=$(nproc 2>/dev/null || echo 2)
+if [ "${1:-}" = "--sanitize" ]; then
+  dir=build-asan
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Debug -DSKETCHANIM_SANITIZE=ON \
+        -DSKETCHANIM_BENCH=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"
+  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
+  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  label_args=(-LE slow)
+else
+  dir=build
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release
+  label_args=()
+fi
+cmake --build "$dir" -j"$jobs"
+ctest --test-dir "$dir" --output-on-failure -j"$jobs" "${label_args[@]}"
