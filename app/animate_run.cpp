@@ -1,0 +1,160 @@
+#include "animate_run.h"
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgproc.hpp>
+
+#include "sketchanim/error.h"
+#include "sketchanim/fs_util.h"
+#include "sketchanim/image_io.h"
+#include "sketchanim/overlay.h"
+#include "sketchanim/video_io.h"
+
+namespace sketchanim::app {
+namespace fs = std::filesystem;
+
+struct ReaderSource::Impl {
+  VideoReader reader;
+  explicit Impl(const std::string& p) : reader(p) {}
+};
+ReaderSource::ReaderSource(const std::string& path) : impl_(std::make_unique<Impl>(path)) {}
+ReaderSource::~ReaderSource() = default;
+bool ReaderSource::read(cv::Mat& bgr) { return impl_->reader.read(bgr); }
+void ReaderSource::rewind() { impl_->reader.rewind(); }
+int ReaderSource::width() const { return impl_->reader.info().width; }
+int ReaderSource::height() const { return impl_->reader.info().height; }
+double ReaderSource::fps() const { return impl_->reader.info().fps; }
+int ReaderSource::frameCount() const { return impl_->reader.info().frameCount; }
+
+bool parseColour(const std::string& text, cv::Scalar& bgra) {
+  std::string t;
+  for (char c : text) t += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (t == "white") return bgra = cv::Scalar(255, 255, 255, 255), true;
+  if (t == "black") return bgra = cv::Scalar(0, 0, 0, 255), true;
+  if (t == "grey" || t == "gray") return bgra = cv::Scalar(128, 128, 128, 255), true;
+  if (t == "transparent" || t == "none") return bgra = cv::Scalar(0, 0, 0, 0), true;
+  if (t.size() == 7 && t[0] == '#' && t.find_first_not_of("0123456789abcdef", 1) == std::string::npos) {
+    int v = std::stoi(t.substr(1), nullptr, 16);
+    bgra = cv::Scalar(v & 255, (v >> 8) & 255, (v >> 16) & 255, 255);
+    return true;
+  }
+  return false;
+}
+
+namespace {
+
+void writeMatrixText(const std::string& path, const Eigen::MatrixXd& m) {
+  std::string text;
+  char buf[40];
+  for (int i = 0; i < m.rows(); ++i) {
+    for (int j = 0; j < m.cols(); ++j) {
+      std::snprintf(buf, sizeof buf, "%s%.17g", j ? " " : "", m(i, j));
+      text += buf;
+    }
+    text += "\n";
+  }
+  writeTextFileAtomic(path, text);
+}
+
+void writeDebug(const std::string& dir, const PipelineInput& input, const PipelineResult& r,
+                const std::vector<cv::Mat>& sheetFrames, const std::string& videoPath, Context& ctx) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir)) throw inputError(dir, "cannot create the debug folder");
+  auto p = [&](const std::string& name) { return (fs::path(dir) / name).string(); };
+  writePng(p("sketch_mask.png"), r.sketchMask);
+  writePng(p("frame_mask.png"), r.frameMask);
+  writeMatrixText(p("sketch_boundary.txt"), r.sketchBoundary);
+  writeMatrixText(p("video_boundary.txt"), r.videoBoundary);
+  writeSkeleton(p("sketch_skeleton.json"), r.restSkeleton);
+  writeSkeleton(p("sketch_skeleton_posed.json"), r.sketchSkeleton);
+  writeTracks(p("tracks.json"), r.tracks);
+  writeMatrixText(p("mesh_V.txt"), r.mesh.V);
+  writeMatrixText(p("mesh_F.txt"), r.mesh.F.cast<double>());
+  writeMatrixText(p("weights.txt"), r.weights);
+
+  cv::Mat sketch = toBgr(input.sketch);
+  cv::Mat outline = drawPolygon(sketch, r.sketchBoundary, cv::Scalar(0, 0, 255), 2);
+  outline = drawSkeleton(outline, r.sketchSkeleton.joints, r.sketchSkeleton.bones, {}, cv::Scalar(200, 120, 0));
+  writePng(p("sketch_skeleton.png"), drawSkeleton(outline, r.restSkeleton.joints, r.restSkeleton.bones));
+  writePng(p("sketch_mesh.png"), drawMesh(sketch, r.mesh.V, r.mesh.F));
+  if (r.mapping.match.matched.rows() == r.videoBoundary.rows()) {
+    cv::Mat corr = drawPolygon(sketch, r.sketchBoundary, cv::Scalar(0, 0, 255), 1);
+    for (int i = 0; i < r.mapping.match.matched.rows(); i += 5)
+      cv::circle(corr, cv::Point(int(r.mapping.match.matched(i, 0)), int(r.mapping.match.matched(i, 1))), 3,
+                 cv::Scalar(255 * (i * 1.0 / r.mapping.match.matched.rows()), 0, 255 - 255 * (i * 1.0 / r.mapping.match.matched.rows())), -1, cv::LINE_AA);
+    writePng(p("correspondence.png"), corr);
+  }
+  std::vector<cv::Mat> heat;
+  std::vector<std::string> names;
+  for (int b = 0; b < r.weights.cols(); ++b) {
+    const auto& ks = r.restSkeleton;
+    heat.push_back(drawWeights(input.sketch.size(), r.mesh.V, r.mesh.F, r.weights.col(b),
+                               ks.joints.row(ks.bones(b, 0)).transpose(), ks.joints.row(ks.bones(b, 1)).transpose()));
+    names.push_back("bone " + std::to_string(b) + " " + ks.names[ks.bones(b, 0)] + "-" + ks.names[ks.bones(b, 1)]);
+  }
+  writePng(p("weights.png"), contactSheet(heat, 5, 240, names));
+  std::vector<std::string> labels;
+  for (std::size_t i = 0; i < sheetFrames.size(); ++i) labels.push_back("");
+  writePng(p("contact_sheet.png"), contactSheet(sheetFrames, 4, 240, labels));
+
+  // The tracked skeleton over the video, as a video.
+  if (!videoPath.empty()) {
+    VideoReader reader(videoPath);
+    VideoWriteOptions wo;
+    wo.fps = r.tracks.fps;
+    wo.transparent = false;
+    VideoWriter writer(p("tracked.mp4"), reader.info().width, reader.info().height, wo);
+    cv::Mat frame;
+    int f = 0;
+    std::vector<cv::Mat> sample;
+    while (reader.read(frame) && f < r.tracks.frameCount()) {
+      cv::Mat drawn = drawSkeleton(frame, r.tracks.positions[f], input.videoSkeleton.bones, r.tracks.visible[f]);
+      if (f % std::max(1, r.tracks.frameCount() / 8) == 0 && sample.size() < 8) sample.push_back(drawn);
+      cv::Mat bgra;
+      cv::cvtColor(drawn, bgra, cv::COLOR_BGR2BGRA);
+      writer.write(bgra);
+      ++f;
+      ctx.progress("debug video", f / double(r.tracks.frameCount()));
+    }
+    writer.close();
+    writePng(p("tracked_sheet.png"), contactSheet(sample, 4, 240));
+  }
+}
+
+}  // namespace
+
+PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, PipelineOptions options,
+                            const AnimateFiles& files, Context& ctx) {
+  for (const auto& out : files.outs) videoFormatFromPath(out);
+  if (!files.backgroundGiven) options.transparent = true;
+  std::vector<std::unique_ptr<VideoWriter>> writers;
+  std::vector<cv::Mat> sheet;
+  int totalFrames = 0;
+  auto begin = [&](int w, int h, double fps) {
+    VideoWriteOptions wo;
+    wo.fps = fps;
+    wo.transparent = options.transparent;
+    wo.background = cv::Scalar(options.background[0], options.background[1], options.background[2]);
+    for (const auto& out : files.outs) writers.push_back(std::make_unique<VideoWriter>(out, w, h, wo));
+    totalFrames = std::max(1, static_cast<int>(std::lround(fps * video.frameCount() / std::max(1e-9, video.fps()))));
+  };
+  auto sink = [&](const cv::Mat& frame, int k) {
+    for (auto& w : writers) w->write(frame);
+    if (k % std::max(1, totalFrames / 12) == 0 && sheet.size() < 12) sheet.push_back(frame.clone());
+  };
+  auto progress = [&](const std::string& stage, double f) { ctx.progress(stage, f); };
+  PipelineResult r = animate(input, video, options, begin, sink, progress);
+  for (auto& w : writers) w->close();
+  ctx.endProgress();
+  for (const auto& w : r.warnings) ctx.warn(w);
+  if (!files.report.empty()) writeTextFileAtomic(files.report, pipelineReportJson(r));
+  if (!files.debugDir.empty()) writeDebug(files.debugDir, input, r, sheet, files.videoPath, ctx);
+  if (!files.contactSheet.empty()) writePng(files.contactSheet, contactSheet(sheet, 6, 200));
+  for (const auto& out : files.outs)
+    ctx.info("wrote " + out + " (" + std::to_string(r.outputFrames) + " frames, " + std::to_string(r.outputWidth) +
+             "x" + std::to_string(r.outputHeight) + " at " + std::to_string(r.outputFps) + " fps)");
+  return r;
+}
+
+}  // namespace sketchanim::app

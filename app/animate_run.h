@@ -1,0 +1,47 @@
+// Shared by `animate` and `demo`: run the pipeline on loaded inputs, write the
+// output video, the report and the debug folder.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "command.h"
+#include "sketchanim/pipeline.h"
+
+namespace sketchanim::app {
+
+struct AnimateFiles {
+  std::vector<std::string> outs;  ///< output videos / PNG folders (rendered once, written to each)
+  std::string report;    ///< --report (empty: none)
+  std::string debugDir;  ///< --debug (empty: none)
+  std::string videoPath; ///< for the tracked-skeleton debug video (empty: skip)
+  std::string contactSheet;  ///< a contact sheet PNG of output frames (empty: none)
+  bool backgroundGiven = false;
+};
+
+/// Runs the pipeline, streaming frames into a writer for each of files.outs.
+/// Frames are rendered with transparency unless a background was given; MP4
+/// outputs composite them over the background colour.
+PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, PipelineOptions options,
+                            const AnimateFiles& files, Context& ctx);
+
+/// A FrameSource over a VideoReader.
+class ReaderSource : public FrameSource {
+ public:
+  explicit ReaderSource(const std::string& path);
+  ~ReaderSource() override;
+  bool read(cv::Mat& bgr) override;
+  void rewind() override;
+  int width() const override;
+  int height() const override;
+  double fps() const override;
+  int frameCount() const override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// "#rrggbb", "white", "black", "grey", "transparent"/"none" -> BGRA; false if not a colour.
+bool parseColour(const std::string& text, cv::Scalar& bgra);
+
+}  // namespace sketchanim::app

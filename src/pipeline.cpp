@@ -1,0 +1,383 @@
+#include "sketchanim/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "sketchanim/contour.h"
+#include "sketchanim/depth.h"
+#include "sketchanim/error.h"
+#include "sketchanim/lbs.h"
+#include "sketchanim/render.h"
+#include "sketchanim/segment.h"
+
+namespace sketchanim {
+
+MemoryFrameSource::MemoryFrameSource(std::vector<cv::Mat> framesBgr, double fps)
+    : frames_(std::move(framesBgr)), fps_(fps) {}
+
+bool MemoryFrameSource::read(cv::Mat& bgr) {
+  if (next_ >= frames_.size()) return false;
+  bgr = frames_[next_++];
+  return true;
+}
+int MemoryFrameSource::width() const { return frames_.empty() ? 0 : frames_[0].cols; }
+int MemoryFrameSource::height() const { return frames_.empty() ? 0 : frames_[0].rows; }
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Src = PipelineInputError::Input;
+
+class StageTimer {
+ public:
+  StageTimer(std::vector<StageTiming>& out, std::string stage) : out_(out), stage_(std::move(stage)) {}
+  ~StageTimer() { stop(); }
+  void stop() {
+    if (done_) return;
+    done_ = true;
+    out_.push_back({stage_, std::chrono::duration<double, std::milli>(Clock::now() - start_).count()});
+  }
+
+ private:
+  std::vector<StageTiming>& out_;
+  std::string stage_;
+  Clock::time_point start_ = Clock::now();
+  bool done_ = false;
+};
+
+double signedTriangleArea(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, int f) {
+  Eigen::Vector2d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+  return 0.5 * ((b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y()));
+}
+
+double boneAngle(const Eigen::MatrixX2d& J, int a, int b) {
+  Eigen::Vector2d d = J.row(b) - J.row(a);
+  return std::atan2(d.y(), d.x());
+}
+
+// Sampled frames for the still-camera background model, then rewound.
+std::vector<cv::Mat> sampleFrames(FrameSource& video, int count) {
+  std::vector<cv::Mat> out;
+  int n = video.frameCount();
+  if (count <= 1 || n <= 2) return out;
+  int step = std::max(1, n / count);
+  cv::Mat f;
+  for (int i = 0; video.read(f); ++i)
+    if (i % step == 0 && static_cast<int>(out.size()) < count) out.push_back(f.clone());
+  video.rewind();
+  return out;
+}
+
+// Joint positions at fractional video frame t (linear between neighbours).
+Eigen::MatrixX2d poseAt(const std::vector<Eigen::MatrixX2d>& poses, double t) {
+  int last = static_cast<int>(poses.size()) - 1;
+  t = std::clamp(t, 0.0, static_cast<double>(last));
+  int i = static_cast<int>(std::floor(t));
+  if (i >= last) return poses[last];
+  double a = t - i;
+  return (1 - a) * poses[i] + a * poses[i + 1];
+}
+
+}  // namespace
+
+PipelineResult animate(const PipelineInput& input, FrameSource& video, const PipelineOptions& options,
+                       const BeginFn& begin, const FrameSink& sink, const ProgressFn& progressFn) {
+  auto progress = [&](const std::string& stage, double f) {
+    if (progressFn) progressFn(stage, f);
+  };
+  PipelineResult r;
+  if (input.sketch.empty() || input.sketch.type() != CV_8UC4) throw PipelineInputError(Src::Sketch, "the sketch is empty");
+  if (std::string p = skeletonProblem(input.videoSkeleton); !p.empty()) throw PipelineInputError(Src::Skeleton, p);
+
+  // Frame 0.
+  cv::Mat frame0;
+  if (!video.read(frame0) || frame0.empty()) throw PipelineInputError(Src::Video, "the video has no frames");
+  if (std::string p = jointOutsideImage(input.videoSkeleton, frame0.cols, frame0.rows); !p.empty())
+    throw PipelineInputError(Src::Skeleton, p + " of the video frame");
+
+  // 1. Sketch segmentation and boundary.
+  {
+    StageTimer t(r.timings, "segment_sketch");
+    progress("segment sketch", 0);
+    if (!input.sketchMask.empty()) {
+      r.sketchMask = input.sketchMask > 127;
+      r.sketchMaskMethod = "user";
+    } else {
+      SegmentResult s = segmentSketch(input.sketch, input.sketchHasAlpha);
+      if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Sketch, "no drawing found: " + s.message);
+      r.sketchMask = s.mask;
+      r.sketchMaskMethod = s.method;
+      for (auto& w : s.warnings) r.warnings.push_back("sketch: " + w);
+    }
+    ContourResult c = traceBoundary(r.sketchMask);
+    if (c.status != ContourStatus::Ok) throw PipelineInputError(Src::Sketch, "the drawing has no usable outline: " + c.message);
+    r.sketchBoundary = c.polygon;
+  }
+
+  // 2. Frame segmentation and boundary (needed for mapping and for the tracker's points).
+  {
+    StageTimer t(r.timings, "segment_frame");
+    progress("segment frame", 0);
+    if (!input.videoMask.empty()) {
+      r.frameMask = input.videoMask > 127;
+      r.frameMaskMethod = "user";
+    } else {
+      std::vector<cv::Mat> samples;
+      if (options.backgroundSamples > 0) {
+        video.rewind();
+        samples = sampleFrames(video, options.backgroundSamples);
+        cv::Mat skip;
+        video.read(skip);  // back to just after frame 0
+      }
+      SegmentResult s = segmentFrame(frame0, input.videoSkeleton, samples);
+      if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Video, "no character found on the first frame: " + s.message);
+      r.frameMask = s.mask;
+      r.frameMaskMethod = s.method;
+      for (auto& w : s.warnings) r.warnings.push_back("video frame: " + w);
+    }
+    ContourResult c = traceBoundary(r.frameMask);
+    if (c.status != ContourStatus::Ok)
+      throw PipelineInputError(Src::Video, "the character on the first frame has no usable outline: " + c.message);
+    r.videoBoundary = c.polygon;
+  }
+
+  // 3-5, 7-8. Skeleton mapping and pose matching.
+  r.root = chooseRoot(input.videoSkeleton);
+  TreeOrder order = bfsOrder(input.videoSkeleton, r.root);
+  {
+    StageTimer t(r.timings, "map");
+    progress("map skeleton", 0);
+    if (input.sketchSkeleton) {
+      const Skeleton& ks = *input.sketchSkeleton;
+      if (ks.jointCount() != input.videoSkeleton.jointCount() || ks.bones != input.videoSkeleton.bones)
+        throw PipelineInputError(Src::SketchSkeleton, "does not have the video skeleton's joints and bones");
+      r.restSkeleton = ks;
+      r.sketchSkeleton = ks;
+      r.sketchSkeleton.joints = matchPose(ks.joints, input.videoSkeleton.joints, input.videoSkeleton, order);
+    } else {
+      r.mapping = mapSkeletonToSketch(input.videoSkeleton, r.videoBoundary, r.sketchBoundary, options.mapping);
+      if (r.mapping.status == MappingStatus::Failed)
+        throw PipelineInputError(Src::Sketch, "the skeleton could not be mapped onto the drawing: " + r.mapping.message);
+      for (auto& w : r.mapping.warnings) r.warnings.push_back("mapping: " + w);
+      r.restSkeleton = r.mapping.mapped;
+      r.sketchSkeleton = r.mapping.poseMatched;
+    }
+    for (Skeleton* k : {&r.restSkeleton, &r.sketchSkeleton}) {
+      k->imageWidth = input.sketch.cols;
+      k->imageHeight = input.sketch.rows;
+    }
+  }
+
+  // 6. Tracking, streamed frame by frame.
+  {
+    StageTimer t(r.timings, "track");
+    SkeletonTracker tracker(input.videoSkeleton, frame0, r.frameMask, options.track);
+    r.tracks.width = frame0.cols;
+    r.tracks.height = frame0.rows;
+    r.tracks.fps = video.fps() > 0 ? video.fps() : 24.0;
+    r.tracks.joints = input.videoSkeleton.names;
+    TrackStep first = tracker.first();
+    r.tracks.positions.push_back(first.positions);
+    r.tracks.visible.push_back(first.visible);
+    int expected = std::max(1, video.frameCount());
+    cv::Mat frame;
+    while (video.read(frame)) {
+      if (frame.size() != frame0.size())
+        throw PipelineInputError(Src::Video, "frame " + std::to_string(r.tracks.frameCount()) + " has another size than frame 0");
+      TrackStep s = tracker.step(frame);
+      r.tracks.positions.push_back(s.positions);
+      r.tracks.visible.push_back(s.visible);
+      progress("track", std::min(1.0, r.tracks.frameCount() / static_cast<double>(expected)));
+    }
+    progress("track", 1);
+  }
+  const int videoFrames = r.tracks.frameCount();
+
+  // 9. Motion transfer.
+  std::vector<Eigen::MatrixX2d> motion;
+  {
+    StageTimer t(r.timings, "motion");
+    MotionResult m = transferMotion(r.sketchSkeleton.joints, r.tracks.positions, input.videoSkeleton, order,
+                                    options.motion);
+    motion = std::move(m.frames);
+    if (m.clampedEdges > 0)
+      r.warnings.push_back("motion: " + std::to_string(m.clampedEdges) + " bone lengths clamped");
+  }
+
+  // 11. Mesh.
+  {
+    StageTimer t(r.timings, "mesh");
+    progress("mesh", 0);
+    r.meshInfo = buildMesh(r.sketchBoundary, r.restSkeleton, options.mesh);
+    if (r.meshInfo.status == MeshResult::Status::Error) throw PipelineInputError(Src::Sketch, "the drawing could not be meshed: " + r.meshInfo.message);
+    if (r.meshInfo.status == MeshResult::Status::Warning) r.warnings.push_back("mesh: " + r.meshInfo.message);
+    r.mesh = r.meshInfo.mesh;
+  }
+
+  // 12. Weights.
+  {
+    StageTimer t(r.timings, "weights");
+    progress("weights", 0);
+    BbwResult w = boundedBiharmonicWeights(r.mesh.V, r.mesh.F, r.restSkeleton.joints, r.restSkeleton.bones,
+                                           options.bbw);
+    r.bbwStatus = w.status;
+    if (w.status == BbwStatus::Error) throw PipelineInputError(Src::Sketch, "skinning weights failed: " + w.message);
+    if (w.status == BbwStatus::MaxIterations) r.warnings.push_back("weights: " + w.message);
+    r.weights = std::move(w.W);
+  }
+
+  // 10. Depth order.
+  {
+    StageTimer t(r.timings, "depth");
+    std::vector<bool> hidden = everHiddenJoints(r.tracks.visible, input.videoSkeleton.jointCount());
+    std::vector<std::optional<double>> overrides = input.videoSkeleton.depth;
+    if (input.sketchSkeleton && !input.sketchSkeleton->depth.empty()) overrides = input.sketchSkeleton->depth;
+    r.jointDepth = jointDepth(order, hidden, overrides);
+    Eigen::VectorXd bz = boneDepth(input.videoSkeleton, order, r.jointDepth);
+    r.vertexDepth = vertexDepth(r.weights, bz);
+    for (int j = 0; j < input.videoSkeleton.jointCount(); ++j) {
+      int hiddenFrames = 0;
+      for (int f = 0; f < videoFrames; ++f) hiddenFrames += r.tracks.visible[f][j] ? 0 : 1;
+      if (hiddenFrames * 2 > videoFrames)
+        r.warnings.push_back("joint " + std::to_string(j) + " (" + input.videoSkeleton.names[j] + ") is hidden in " +
+                             std::to_string(hiddenFrames) + " of " + std::to_string(videoFrames) + " frames");
+    }
+  }
+
+  // Output timing: resample the motion when another fps is asked for.
+  r.outputFps = options.fps > 0 ? options.fps : r.tracks.fps;
+  {
+    double duration = videoFrames / r.tracks.fps;
+    r.outputFrames = options.fps > 0 ? std::max(1, static_cast<int>(std::lround(duration * r.outputFps))) : videoFrames;
+    r.sketchPoses.reserve(r.outputFrames);
+    for (int k = 0; k < r.outputFrames; ++k) {
+      double t = options.fps > 0 ? k * r.tracks.fps / r.outputFps : k;
+      r.sketchPoses.push_back(poseAt(motion, t));
+    }
+  }
+
+  // 13. Skinning of every output frame (cheap; keeps only what framing needs).
+  LbsDeformer lbs(r.mesh.V, r.weights);
+  const Eigen::MatrixX2i& bones = r.sketchSkeleton.bones;
+  auto deformFrame = [&](int k, Eigen::MatrixX2d& V) {
+    auto T = boneTransforms(r.restSkeleton.joints, r.sketchPoses[k], bones, order, options.boneScale);
+    lbs.deform(T, V);
+  };
+  Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
+  {
+    StageTimer t(r.timings, "skin");
+    Eigen::MatrixX2d V;
+    const int nf = static_cast<int>(r.mesh.F.rows());
+    std::vector<double> restArea(nf);
+    for (int f = 0; f < nf; ++f) restArea[f] = signedTriangleArea(r.mesh.V, r.mesh.F, f);
+    double angleSum = 0;
+    long angleCount = 0;
+    r.flippedTriangles.assign(r.outputFrames, 0);
+    for (int k = 0; k < r.outputFrames; ++k) {
+      deformFrame(k, V);
+      lo = lo.cwiseMin(V.colwise().minCoeff().transpose());
+      hi = hi.cwiseMax(V.colwise().maxCoeff().transpose());
+      for (int f = 0; f < nf; ++f) {
+        double a = signedTriangleArea(V, r.mesh.F, f);
+        if ((a > 0) != (restArea[f] > 0)) ++r.flippedTriangles[k];
+        if (restArea[f] != 0) r.maxTriangleAreaRatio = std::max(r.maxTriangleAreaRatio, std::abs(a / restArea[f]));
+      }
+    }
+    // Bone-angle agreement between the sketch and video skeletons (same clock).
+    for (int f = 0; f < videoFrames; ++f)
+      for (int b = 0; b < bones.rows(); ++b) {
+        double d = boneAngle(motion[f], bones(b, 0), bones(b, 1)) -
+                   boneAngle(r.tracks.positions[f], bones(b, 0), bones(b, 1));
+        d = std::remainder(d, 2 * M_PI);
+        if ((r.tracks.positions[f].row(bones(b, 0)) - r.tracks.positions[f].row(bones(b, 1))).norm() > 1e-6) {
+          angleSum += std::abs(d);
+          ++angleCount;
+        }
+      }
+    r.meanBoneAngleErrorDeg = angleCount ? angleSum / angleCount * 180.0 / M_PI : 0.0;
+  }
+
+  // Framing: the sketch's aspect, the whole animation inside with a margin.
+  {
+    const int sw = input.sketch.cols, sh = input.sketch.rows;
+    int longest = options.size > 0 ? options.size : std::min(1024, std::max(sw, sh));
+    double aspect = static_cast<double>(sw) / sh;
+    r.outputWidth = aspect >= 1 ? longest : std::max(2, static_cast<int>(std::lround(longest * aspect)));
+    r.outputHeight = aspect >= 1 ? std::max(2, static_cast<int>(std::lround(longest / aspect))) : longest;
+    Eigen::Vector2d size = (hi - lo).cwiseMax(Eigen::Vector2d(1, 1));
+    Eigen::Vector2d centre = 0.5 * (lo + hi);
+    double scale = std::min(r.outputWidth / (size.x() * (1 + 2 * options.margin)),
+                            r.outputHeight / (size.y() * (1 + 2 * options.margin)));
+    r.view << scale, 0, r.outputWidth * 0.5 - scale * centre.x(), 0, scale, r.outputHeight * 0.5 - scale * centre.y();
+  }
+
+  // 14. Render and hand each frame to the sink.
+  {
+    StageTimer t(r.timings, "render");
+    if (begin) begin(r.outputWidth, r.outputHeight, r.outputFps);
+    RenderTexture texture = prepareTexture(input.sketch);
+    RenderOptions ro;
+    ro.width = r.outputWidth;
+    ro.height = r.outputHeight;
+    ro.view = r.view;
+    ro.transparent = options.transparent;
+    ro.backgroundColor = options.background;
+    ro.samples = options.renderSamples;
+    if (!options.backgroundImage.empty())
+      cv::resize(options.backgroundImage, ro.backgroundImage, cv::Size(r.outputWidth, r.outputHeight), 0, 0,
+                 cv::INTER_AREA);
+    Eigen::MatrixX2d V;
+    for (int k = 0; k < r.outputFrames; ++k) {
+      deformFrame(k, V);
+      cv::Mat frame = renderMesh(V, r.mesh.F, r.mesh.V, r.vertexDepth, texture, ro);
+      if (sink) sink(frame, k);
+      progress("render", (k + 1) / static_cast<double>(r.outputFrames));
+    }
+  }
+  return r;
+}
+
+std::string pipelineReportJson(const PipelineResult& r) {
+  using nlohmann::json;
+  json timings = json::object();
+  double total = 0;
+  for (const auto& t : r.timings) {
+    timings[t.stage] = t.ms;
+    total += t.ms;
+  }
+  timings["total"] = total;
+  int flippedMax = 0;
+  long flippedSum = 0;
+  for (int f : r.flippedTriangles) {
+    flippedMax = std::max(flippedMax, f);
+    flippedSum += f;
+  }
+  json doc = {
+      {"timings_ms", timings},
+      {"frames", {{"video", r.tracks.frameCount()}, {"output", r.outputFrames}, {"fps", r.outputFps}}},
+      {"sizes",
+       {{"output", {r.outputWidth, r.outputHeight}},
+        {"mesh_vertices", r.mesh.V.rows()},
+        {"mesh_faces", r.mesh.F.rows()},
+        {"sketch_boundary_points", r.sketchBoundary.rows()},
+        {"video_boundary_points", r.videoBoundary.rows()},
+        {"joints", r.sketchSkeleton.jointCount()},
+        {"bones", r.sketchSkeleton.boneCount()}}},
+      {"segmentation", {{"sketch", r.sketchMaskMethod}, {"frame", r.frameMaskMethod}}},
+      {"root", r.root},
+      {"quality",
+       {{"flipped_triangles_max", flippedMax},
+        {"flipped_triangles_mean", r.flippedTriangles.empty() ? 0.0 : double(flippedSum) / r.flippedTriangles.size()},
+        {"flipped_triangles_per_frame", r.flippedTriangles},
+        {"max_triangle_area_ratio", r.maxTriangleAreaRatio},
+        {"mean_bone_angle_error_deg", r.meanBoneAngleErrorDeg},
+        {"mesh_min_angle_deg", r.meshInfo.minAngleDeg}}},
+      {"warnings", r.warnings},
+  };
+  return doc.dump(1) + "\n";
+}
+
+}  // namespace sketchanim
