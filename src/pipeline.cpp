@@ -314,8 +314,8 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     r.view << scale, 0, r.outputWidth * 0.5 - scale * centre.x(), 0, scale, r.outputHeight * 0.5 - scale * centre.y();
   }
 
-  // 14. Render and hand each frame to the sink.
-  {
+  // 14. Render and hand each frame to the sink (no sink: nothing to render).
+  if (sink) {
     StageTimer t(r.timings, "render");
     if (begin) begin(r.outputWidth, r.outputHeight, r.outputFps);
     RenderTexture texture = prepareTexture(input.sketch);
@@ -333,7 +333,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     for (int k = 0; k < r.outputFrames; ++k) {
       deformFrame(k, V);
       cv::Mat frame = renderMesh(V, r.mesh.F, r.mesh.V, r.vertexDepth, texture, ro);
-      if (sink) sink(frame, k);
+      sink(frame, k);
       progress("render", (k + 1) / static_cast<double>(r.outputFrames));
     }
   }

@@ -143,7 +143,8 @@ struct PipelineResult {
 using ProgressFn = std::function<void(const std::string& stage, double fraction)>;
 /// Called once the output size is known, before the first frame.
 using BeginFn = std::function<void(int width, int height, double fps)>;
-/// Receives each rendered output frame (CV_8UC4 BGRA) in order.
+/// Receives each rendered output frame (CV_8UC4 BGRA) in order. An empty
+/// sink skips rendering (the benchmark scores the skinned meshes instead).
 using FrameSink = std::function<void(const cv::Mat& bgra, int index)>;
 
 /// Runs the whole pipeline. Throws PipelineInputError when the inputs cannot

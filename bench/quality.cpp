@@ -1,0 +1,327 @@
+// The quality benchmark: runs the pipeline's stages on synthetic cases with
+// known answers (and, with --real, on the real material in ../shared/data)
+// and prints a markdown table; --json writes the numbers.
+//
+//   build/sketchanim_quality [--seeds 10] [--kinds biped,quadruped,inanimate]
+//                            [--max-frames 48] [--json quality.json] [--real ../shared/data]
+//
+// Each stage is scored on its own, fed with the truth of the stages before it,
+// so a number says how good that stage is (segmentation against the true
+// masks; mapping from the true masks; tracking from the true frame-0 mask),
+// and the animation is scored end to end (our whole pipeline against the
+// sketch driven by the true motion).
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "sketchanim/bbw.h"
+#include "sketchanim/contour.h"
+#include "sketchanim/image_io.h"
+#include "sketchanim/lbs.h"
+#include "sketchanim/mapping.h"
+#include "sketchanim/mesh.h"
+#include "sketchanim/metrics.h"
+#include "sketchanim/motion.h"
+#include "sketchanim/pipeline.h"
+#include "sketchanim/segment.h"
+#include "sketchanim/synth.h"
+#include "sketchanim/track.h"
+#include "sketchanim/video_io.h"
+
+using namespace sketchanim;
+using nlohmann::json;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+// Silhouette of a mesh on a canvas `pad` pixels larger than the sketch on each side.
+cv::Mat silhouette(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, cv::Size sketchSize, int pad) {
+  cv::Mat m(sketchSize.height + 2 * pad, sketchSize.width + 2 * pad, CV_8UC1, cv::Scalar(0));
+  const int shift = 4;
+  for (int f = 0; f < F.rows(); ++f) {
+    cv::Point pts[3];
+    for (int k = 0; k < 3; ++k)
+      pts[k] = cv::Point(static_cast<int>(std::lround((V(F(f, k), 0) + pad) * (1 << shift))),
+                         static_cast<int>(std::lround((V(F(f, k), 1) + pad) * (1 << shift))));
+    cv::fillConvexPoly(m, pts, 3, cv::Scalar(255), cv::LINE_8, shift);
+  }
+  return m;
+}
+
+// The sketch skinned by a sequence of skeleton poses (rest skeleton -> poses).
+std::vector<Eigen::MatrixX2d> skin(const Mesh& mesh, const Eigen::MatrixXd& W, const Skeleton& rest,
+                                   const std::vector<Eigen::MatrixX2d>& poses) {
+  LbsDeformer lbs(mesh.V, W);
+  TreeOrder order = bfsOrder(rest, chooseRoot(rest));
+  std::vector<Eigen::MatrixX2d> out(poses.size());
+  for (std::size_t k = 0; k < poses.size(); ++k)
+    lbs.deform(boneTransforms(rest.joints, poses[k], rest.bones, order), out[k]);
+  return out;
+}
+
+struct Accum {
+  std::map<std::string, std::vector<double>> v;
+  void add(const std::string& k, double x) { v[k].push_back(x); }
+  double mean(const std::string& k) const {
+    auto it = v.find(k);
+    if (it == v.end() || it->second.empty()) return std::nan("");
+    double s = 0;
+    for (double x : it->second) s += x;
+    return s / it->second.size();
+  }
+  double min(const std::string& k) const {
+    auto it = v.find(k);
+    if (it == v.end() || it->second.empty()) return std::nan("");
+    return *std::min_element(it->second.begin(), it->second.end());
+  }
+  void merge(const Accum& o) {
+    for (auto& [k, xs] : o.v) v[k].insert(v[k].end(), xs.begin(), xs.end());
+  }
+};
+
+struct CaseScore {
+  std::string kind;
+  std::uint64_t seed;
+  Accum a;
+  std::string error;
+};
+
+CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs::path& tmp) {
+  CaseScore cs;
+  cs.kind = synthKindName(kind);
+  cs.seed = seed;
+  Accum& a = cs.a;
+  SynthOptions so;
+  so.seed = seed;
+  so.kind = kind;
+  SynthCase probe = makeSynthCase(so);
+  if (maxFrames > 0 && probe.frames > maxFrames) so.frames = maxFrames;
+  SynthCase c = maxFrames > 0 && probe.frames > maxFrames ? makeSynthCase(so) : probe;
+
+  // Encode the video as a user would hand it to us (H.264), then decode it.
+  fs::path video = tmp / ("case_" + cs.kind + "_" + std::to_string(seed) + ".mp4");
+  {
+    VideoWriteOptions wo;
+    wo.fps = c.fps;
+    wo.transparent = false;
+    VideoWriter w(video.string(), c.width, c.height, wo);
+    for (int f = 0; f < c.frames; ++f) w.write(renderSynthFrame(c, f));
+    w.close();
+  }
+  std::vector<cv::Mat> frames;
+  auto t0 = Clock::now();
+  {
+    VideoReader r(video.string());
+    cv::Mat f;
+    while (r.read(f)) frames.push_back(f.clone());
+  }
+  a.add("decode_ms_per_frame", msSince(t0) / std::max<std::size_t>(1, frames.size()));
+  fs::remove(video);
+  if (static_cast<int>(frames.size()) != c.frames) {
+    cs.error = "decoded " + std::to_string(frames.size()) + " of " + std::to_string(c.frames) + " frames";
+    return cs;
+  }
+
+  // Segmentation.
+  t0 = Clock::now();
+  SegmentResult ss = segmentSketch(c.sketch, c.sketchTransparent);
+  a.add("segment_sketch_ms", msSince(t0));
+  a.add("iou_sketch", ss.status == SegmentStatus::Ok ? maskIoU(ss.mask, c.sketchMask) : 0.0);
+  std::vector<cv::Mat> samples;
+  for (int f = 0; f < c.frames; f += std::max(1, c.frames / 9)) samples.push_back(frames[f]);
+  t0 = Clock::now();
+  SegmentResult fsg = segmentFrame(frames[0], c.videoSkeleton, samples);
+  a.add("segment_frame_ms", msSince(t0));
+  a.add("iou_frame", fsg.status == SegmentStatus::Ok ? maskIoU(fsg.mask, c.frameMask) : 0.0);
+
+  // Mapping, from the true masks.
+  Eigen::MatrixX2d bs = boundaryPolygon(c.sketchMask), bv = boundaryPolygon(c.frameMask);
+  t0 = Clock::now();
+  MappingResult m = mapSkeletonToSketch(c.videoSkeleton, bv, bs);
+  a.add("map_ms", msSince(t0));
+  if (m.status != MappingStatus::Failed) {
+    JointError e = skeletonMappingError(c.sketchSkeleton.joints, m.mapped.joints, c.sketchMask);
+    a.add("map_err_mean_pct", e.meanPercent);
+    a.add("map_err_max_pct", e.maxPercent);
+  }
+
+  // Tracking, from the true frame-0 mask.
+  t0 = Clock::now();
+  Tracks tr = trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps);
+  a.add("track_ms_per_frame", msSince(t0) / c.frames);
+  TapVidMetrics tv = tapVidMetrics(c.tracks, tr);
+  a.add("track_delta_avg", tv.positionAccuracy);
+  a.add("track_oa", tv.occlusionAccuracy);
+  a.add("track_aj", tv.averageJaccard);
+
+  // Animation, end to end: our pipeline vs the sketch driven by the true motion.
+  PipelineInput in;
+  in.sketch = c.sketch;
+  in.sketchHasAlpha = c.sketchTransparent;
+  in.videoSkeleton = c.videoSkeleton;
+  MemoryFrameSource src(frames, c.fps);
+  PipelineOptions po;
+  t0 = Clock::now();
+  PipelineResult r;
+  try {
+    r = animate(in, src, po, {}, {});
+  } catch (const InputError& e) {
+    cs.error = std::string("pipeline: ") + e.what();
+    return cs;
+  }
+  a.add("pipeline_ms", msSince(t0));
+  for (const auto& t : r.timings) a.add("stage_" + t.stage + "_ms", t.ms);
+  std::vector<Eigen::MatrixX2d> ours = skin(r.mesh, r.weights, r.restSkeleton, r.sketchPoses);
+
+  MeshResult tm = buildMesh(bs, c.sketchSkeleton);
+  BbwResult tw = boundedBiharmonicWeights(tm.mesh.V, tm.mesh.F, c.sketchSkeleton.joints, c.sketchSkeleton.bones);
+  std::vector<Eigen::MatrixX2d> truth = skin(tm.mesh, tw.W, c.sketchSkeleton, c.sketchPoses);
+  const int pad = std::max(c.sketch.cols, c.sketch.rows) / 2;
+  double iouSum = 0, flipped = 0, p95 = 0;
+  int n = std::min(ours.size(), truth.size());
+  for (int k = 0; k < n; ++k) {
+    iouSum += maskIoU(silhouette(ours[k], r.mesh.F, c.sketch.size(), pad), silhouette(truth[k], tm.mesh.F, c.sketch.size(), pad));
+    flipped += flippedTriangles(r.mesh.V, ours[k], r.mesh.F);
+    p95 = std::max(p95, areaDistortionPercentile(r.mesh.V, ours[k], r.mesh.F, 0.95));
+  }
+  a.add("anim_iou", n ? iouSum / n : 0);
+  a.add("anim_flipped_per_frame", n ? flipped / n : 0);
+  a.add("anim_flipped_pct", n ? 100.0 * flipped / n / std::max<long>(1, r.mesh.F.rows()) : 0);
+  a.add("anim_area_p95", p95);
+  a.add("anim_jitter", temporalJitter(ours));
+  a.add("anim_bone_angle_deg", r.meanBoneAngleErrorDeg);
+  return cs;
+}
+
+std::string fmt(double v, int prec = 3) {
+  if (std::isnan(v)) return "missing";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return buf;
+}
+
+void realData(const fs::path& root, json& out) {
+  std::printf("\n### Real material (%s)\n\n| item | measure | value |\n|---|---|---|\n", root.c_str());
+  Accum a;
+  for (auto& e : fs::directory_iterator(root / "sketches")) {
+    std::string name = e.path().filename().string();
+    if (name.find("_mask") != std::string::npos || e.path().extension() != ".png") continue;
+    LoadedImage img = loadImage(e.path().string());
+    cv::Mat truth = loadMask((root / "sketches" / (e.path().stem().string() + "_mask.png")).string());
+    SegmentResult s = segmentSketch(img.bgra, img.hasAlpha);
+    double iou = s.status == SegmentStatus::Ok ? maskIoU(s.mask, truth) : 0;
+    a.add("real_iou_sketch", iou);
+    out["real"]["sketch_iou"][name] = iou;
+    std::printf("| %s | sketch IoU | %s |\n", name.c_str(), fmt(iou).c_str());
+  }
+  for (auto& e : fs::directory_iterator(root / "cases")) {
+    if (!e.is_directory()) continue;
+    fs::path d = e.path();
+    std::string name = d.filename().string();
+    Skeleton kv = readSkeleton((d / "video_skeleton.json").string());
+    Skeleton ks = readSkeleton((d / "sketch_skeleton.json").string());
+    cv::Mat sketchMask = loadMask((d / "sketch_mask.png").string());
+    fs::path videoPath = fs::exists(d / "video.mp4") ? d / "video.mp4" : d / "video.gif";
+    cv::Mat frame0 = readFirstFrame(videoPath.string());
+    if (fs::exists(d / "frame_mask.png")) {
+      cv::Mat fm = loadMask((d / "frame_mask.png").string());
+      SegmentResult s = segmentFrame(frame0, kv);
+      double iou = s.status == SegmentStatus::Ok ? maskIoU(s.mask, fm) : 0;
+      out["real"]["frame_iou"][name] = iou;
+      std::printf("| %s | frame IoU | %s |\n", name.c_str(), fmt(iou).c_str());
+      MappingResult m = mapSkeletonToSketch(kv, boundaryPolygon(fm), boundaryPolygon(sketchMask));
+      if (m.status != MappingStatus::Failed) {
+        JointError je = skeletonMappingError(ks.joints, m.mapped.joints, sketchMask);
+        out["real"]["map_err_mean_pct"][name] = je.meanPercent;
+        std::printf("| %s | mapping error mean / max %% (true masks) | %s / %s |\n", name.c_str(),
+                    fmt(je.meanPercent, 2).c_str(), fmt(je.maxPercent, 2).c_str());
+      }
+    }
+  }
+  std::printf("| sketches | mean / min IoU | %s / %s |\n", fmt(a.mean("real_iou_sketch")).c_str(),
+              fmt(a.min("real_iou_sketch")).c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"SketchAnim quality benchmark"};
+  int seeds = 10, maxFrames = 48;
+  std::string kinds = "biped,quadruped,inanimate", jsonPath, real;
+  app.add_option("--seeds", seeds, "Cases per kind (seeds 1..N)");
+  app.add_option("--kinds", kinds, "Comma-separated kinds");
+  app.add_option("--max-frames", maxFrames, "Cap on frames per case (0: as generated)");
+  app.add_option("--json", jsonPath, "Write the numbers as JSON");
+  app.add_option("--real", real, "Also score the real material in this folder (../shared/data)");
+  CLI11_PARSE(app, argc, argv);
+
+  fs::path tmp = fs::temp_directory_path() / ("sketchanim_quality_" + std::to_string(::getpid()));
+  fs::create_directories(tmp);
+  std::vector<SynthKind> kindList;
+  std::stringstream ks(kinds);
+  for (std::string k; std::getline(ks, k, ',');) kindList.push_back(parseSynthKind(k));
+
+  const std::vector<std::pair<std::string, std::string>> columns = {
+      {"iou_sketch", "seg IoU sketch"},      {"iou_frame", "seg IoU frame"},
+      {"map_err_mean_pct", "map err mean %"}, {"map_err_max_pct", "map err max %"},
+      {"track_delta_avg", "track <δ>avg"},    {"track_oa", "track OA"},
+      {"track_aj", "track AJ"},               {"anim_iou", "anim IoU"},
+      {"anim_bone_angle_deg", "bone angle °"}, {"anim_flipped_pct", "flipped tri %"},
+      {"anim_area_p95", "area p95"},          {"anim_jitter", "jitter px"},
+      {"track_ms_per_frame", "track ms/frame"}, {"decode_ms_per_frame", "decode ms/frame"},
+      {"pipeline_ms", "pipeline ms"}};
+  json out;
+  Accum overall;
+  auto start = Clock::now();
+  std::map<std::string, Accum> perKind;
+  for (SynthKind kind : kindList) {
+    for (int s = 1; s <= seeds; ++s) {
+      CaseScore cs = scoreCase(kind, static_cast<std::uint64_t>(s), maxFrames, tmp);
+      std::fprintf(stderr, "%s seed %d: %s (%.0f s)\n", cs.kind.c_str(), s, cs.error.empty() ? "ok" : cs.error.c_str(),
+                   msSince(start) / 1000);
+      json cj = {{"kind", cs.kind}, {"seed", s}};
+      for (auto& [k, xs] : cs.a.v) cj[k] = xs.empty() ? 0.0 : xs[0];
+      if (!cs.error.empty()) cj["error"] = cs.error;
+      out["cases"].push_back(cj);
+      perKind[cs.kind].merge(cs.a);
+      overall.merge(cs.a);
+    }
+  }
+  std::printf("| kind |");
+  for (auto& c : columns) std::printf(" %s |", c.second.c_str());
+  std::printf("\n|---|");
+  for (std::size_t i = 0; i < columns.size(); ++i) std::printf("---|");
+  std::printf("\n");
+  auto row = [&](const std::string& name, const Accum& a) {
+    std::printf("| %s |", name.c_str());
+    for (auto& c : columns) {
+      double v = a.mean(c.first);
+      std::printf(" %s |", fmt(v, c.first.find("ms") != std::string::npos ? 1 : 3).c_str());
+      out["summary"][name][c.first] = std::isnan(v) ? json(nullptr) : json(v);
+    }
+    std::printf("\n");
+  };
+  for (auto& [k, a] : perKind) row(k, a);
+  row("overall", overall);
+  std::printf("\nStage timings (mean ms per case):");
+  for (auto& [k, xs] : overall.v)
+    if (k.rfind("stage_", 0) == 0) std::printf(" %s %.1f;", k.substr(6, k.size() - 9).c_str(), overall.mean(k));
+  std::printf("\nwall time %.1f s for %zu cases\n", msSince(start) / 1000, out["cases"].size());
+  if (!real.empty()) realData(real, out);
+  fs::remove_all(tmp);
+  if (!jsonPath.empty()) {
+    std::ofstream f(jsonPath);
+    f << out.dump(1) << "\n";
+  }
+  return 0;
+}
