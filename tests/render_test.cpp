@@ -1,0 +1,296 @@
+// Rasterizer: texture reproduction, watertight coverage, z-order, output.
+#include "sketchanim/render.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace sketchanim;
+
+namespace {
+
+// A grid mesh on [x0, x1] x [y0, y1] with nx by ny cells; interior vertices
+// jittered by up to `jitter` of a cell so edges run at odd angles.
+void gridMesh(double x0, double y0, double x1, double y1, int nx, int ny, double jitter, unsigned seed,
+              Eigen::MatrixX2d& V, Eigen::MatrixX3i& F) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-jitter, jitter);
+  V.resize((nx + 1) * (ny + 1), 2);
+  const double cx = (x1 - x0) / nx, cy = (y1 - y0) / ny;
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) {
+      const bool inner = i > 0 && i < nx && j > 0 && j < ny;
+      V.row(j * (nx + 1) + i) << x0 + cx * (i + (inner ? u(rng) : 0)), y0 + cy * (j + (inner ? u(rng) : 0));
+    }
+  F.resize(2 * nx * ny, 3);
+  int f = 0;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const int a = j * (nx + 1) + i, b = a + 1, c = a + nx + 1, d = c + 1;
+      // Positive shoelace area in (x, y-down) numbers: a, b, d then a, d, c.
+      F.row(f++) << a, b, d;
+      F.row(f++) << a, d, c;
+    }
+}
+
+cv::Mat randomTexture(int w, int h, bool alpha, unsigned seed) {
+  cv::Mat t(h, w, CV_8UC4);
+  cv::RNG rng(seed);
+  rng.fill(t, cv::RNG::UNIFORM, 0, 256);
+  if (!alpha)
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) t.at<cv::Vec4b>(y, x)[3] = 255;
+  return t;
+}
+
+int maxAbsDiff(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat d;
+  cv::absdiff(a, b, d);
+  double m = 0;
+  cv::minMaxLoc(d.reshape(1), nullptr, &m);
+  return static_cast<int>(m);
+}
+
+}  // namespace
+
+TEST(Render, IdentityReproducesTexture) {
+  for (bool alpha : {false, true}) {
+    const cv::Mat tex = randomTexture(40, 28, alpha, 11);
+    Eigen::MatrixX2d V;
+    Eigen::MatrixX3i F;
+    gridMesh(0, 0, 40, 28, 1, 1, 0, 1, V, F);  // the unit square scaled to the texture
+    for (int samples : {1, 2, 3}) {
+      RenderOptions opt;
+      opt.width = 40;
+      opt.height = 28;
+      opt.samples = samples;
+      const cv::Mat img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+      ASSERT_EQ(img.type(), CV_8UC4);
+      if (!alpha) {
+        EXPECT_LE(maxAbsDiff(img, tex), 1) << "samples " << samples;
+      } else {
+        // Straight colour is only defined up to premultiplication rounding: compare premultiplied.
+        for (int y = 0; y < 28; ++y)
+          for (int x = 0; x < 40; ++x) {
+            const cv::Vec4b p = img.at<cv::Vec4b>(y, x), q = tex.at<cv::Vec4b>(y, x);
+            ASSERT_LE(std::abs(p[3] - q[3]), 1);
+            for (int c = 0; c < 3; ++c) ASSERT_LE(std::abs(p[c] * p[3] - q[c] * q[3]) / 255.0, 1.5);
+          }
+      }
+    }
+  }
+}
+
+TEST(Render, ScaledViewSamplesTextureBilinearly) {
+  // Texture 2x1: black | white; rendered at 4x, the middle pixels blend.
+  cv::Mat tex(1, 2, CV_8UC4, cv::Scalar(0, 0, 0, 255));
+  tex.at<cv::Vec4b>(0, 1) = cv::Vec4b(255, 255, 255, 255);
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(0, 0, 2, 1, 1, 1, 0, 1, V, F);
+  RenderOptions opt;
+  opt.width = 8;
+  opt.height = 4;
+  opt.view << 4, 0, 0, 0, 4, 0;
+  const cv::Mat img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  // Pixel x has centre u = (x + 0.5) / 4; bilinear weight of the white texel = clamp(u - 0.5, 0, 1).
+  for (int x = 0; x < 8; ++x) {
+    const double u = (x + 0.5) / 4.0;
+    const double want = 255 * std::clamp(u - 0.5, 0.0, 1.0);
+    EXPECT_NEAR(img.at<cv::Vec4b>(2, x)[0], want, 1.0) << x;
+  }
+}
+
+TEST(Render, GridCoversEverySampleExactlyOnce) {
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(3.3, 2.7, 57.9, 41.2, 13, 9, 0.35, 5, V, F);
+  for (int samples : {1, 2}) {
+    RenderOptions opt;
+    opt.width = 64;
+    opt.height = 48;
+    opt.samples = samples;
+    const cv::Mat count = coverageCount(V, F, opt);
+    ASSERT_EQ(count.rows, 48 * samples);
+    int inside = 0;
+    for (int j = 0; j < count.rows; ++j)
+      for (int i = 0; i < count.cols; ++i) {
+        const double x = (i + 0.5) / samples, y = (j + 0.5) / samples;
+        const bool in = x > 3.3 && x < 57.9 && y > 2.7 && y < 41.2;
+        const int c = count.at<int32_t>(j, i);
+        if (in) {
+          ++inside;
+          ASSERT_EQ(c, 1) << "sample " << i << "," << j;
+        } else {
+          ASSERT_EQ(c, 0) << "sample " << i << "," << j;
+        }
+      }
+    EXPECT_GT(inside, 0);
+  }
+  // Constant colour: every pixel fully inside is opaque with that exact colour.
+  cv::Mat tex(48, 64, CV_8UC4, cv::Scalar(30, 140, 220, 255));
+  RenderOptions opt;
+  opt.width = 64;
+  opt.height = 48;
+  const cv::Mat img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  for (int y = 3; y < 41; ++y)
+    for (int x = 4; x < 57; ++x) ASSERT_EQ(img.at<cv::Vec4b>(y, x), cv::Vec4b(30, 140, 220, 255)) << x << "," << y;
+}
+
+TEST(Render, SharedVertexFanAndEdgesThroughSampleCentres) {
+  // A fan around a vertex sitting exactly on a sample centre, with edges
+  // passing exactly through sample centres (axis-aligned and diagonal).
+  Eigen::MatrixX2d V(9, 2);
+  V << 8.5, 8.5, 2.5, 2.5, 8.5, 2.5, 14.5, 2.5, 14.5, 8.5, 14.5, 14.5, 8.5, 14.5, 2.5, 14.5, 2.5, 8.5;
+  Eigen::MatrixX3i F(8, 3);
+  for (int k = 0; k < 8; ++k) F.row(k) << 0, 1 + k, 1 + (k + 1) % 8;
+  // Orientation is handled either way; count must be exactly one inside.
+  RenderOptions opt;
+  opt.width = 17;
+  opt.height = 17;
+  opt.samples = 1;
+  const cv::Mat count = coverageCount(V, F, opt);
+  for (int j = 0; j < 17; ++j)
+    for (int i = 0; i < 17; ++i) {
+      const double x = i + 0.5, y = j + 0.5;
+      const bool strictlyIn = x > 2.5 && x < 14.5 && y > 2.5 && y < 14.5;
+      if (strictlyIn) {
+        ASSERT_EQ(count.at<int32_t>(j, i), 1) << i << "," << j;
+      }
+      ASSERT_LE(count.at<int32_t>(j, i), 1) << i << "," << j;
+    }
+}
+
+TEST(Render, LargerZWins) {
+  // Texture: left half red, right half blue. Two overlapping triangles look
+  // up the two halves; the one with the larger z must show in the overlap.
+  cv::Mat tex(10, 20, CV_8UC4, cv::Scalar(0, 0, 255, 255));
+  tex(cv::Rect(10, 0, 10, 10)).setTo(cv::Scalar(255, 0, 0, 255));
+  Eigen::MatrixX2d V(6, 2), UV(6, 2);
+  V << 2, 2, 30, 2, 2, 30, 4, 4, 30, 30, 4, 30;
+  UV << 2, 2, 8, 2, 2, 8, 12, 2, 18, 8, 12, 8;
+  // Orient both positively: triangle 0: (2,2),(30,2),(2,30) has positive area.
+  Eigen::MatrixX3i F(2, 3);
+  F << 0, 1, 2, 3, 4, 5;
+  RenderOptions opt;
+  opt.width = 32;
+  opt.height = 32;
+  for (bool swapOrder : {false, true}) {
+    Eigen::MatrixX3i G = F;
+    if (swapOrder) G << 3, 4, 5, 0, 1, 2;
+    Eigen::VectorXd z(6);
+    z << 1, 1, 1, 2, 2, 2;
+    cv::Mat img = renderMesh(V, G, UV, z, tex, opt);
+    EXPECT_EQ(img.at<cv::Vec4b>(18, 10), cv::Vec4b(255, 0, 0, 255));  // blue (second) in front
+    z << 3, 3, 3, 2, 2, 2;
+    img = renderMesh(V, G, UV, z, tex, opt);
+    EXPECT_EQ(img.at<cv::Vec4b>(18, 10), cv::Vec4b(0, 0, 255, 255));  // red in front
+    opt.depth = DepthInterpolation::PerTriangle;
+    img = renderMesh(V, G, UV, z, tex, opt);
+    EXPECT_EQ(img.at<cv::Vec4b>(18, 10), cv::Vec4b(0, 0, 255, 255));
+    opt.depth = DepthInterpolation::PerPixel;
+  }
+}
+
+TEST(Render, SizeTransparencyAndBackground) {
+  cv::Mat tex(20, 20, CV_8UC4, cv::Scalar(10, 20, 30, 255));
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(5, 5, 15, 15, 2, 2, 0, 1, V, F);
+  RenderOptions opt;
+  opt.width = 37;
+  opt.height = 23;
+  cv::Mat img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  EXPECT_EQ(img.cols, 37);
+  EXPECT_EQ(img.rows, 23);
+  EXPECT_EQ(img.at<cv::Vec4b>(1, 30), cv::Vec4b(0, 0, 0, 0));
+  EXPECT_EQ(img.at<cv::Vec4b>(10, 10), cv::Vec4b(10, 20, 30, 255));
+  // A silhouette pixel half covered: alpha about half.
+  Eigen::MatrixX2d V2 = V;
+  V2.col(0).array() += 0.5;
+  img = renderMesh(V2, F, V, Eigen::VectorXd(), tex, opt);
+  EXPECT_NEAR(img.at<cv::Vec4b>(10, 5)[3], 128, 1);
+  opt.transparent = false;
+  opt.backgroundColor = cv::Scalar(200, 100, 0, 255);
+  img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  EXPECT_EQ(img.at<cv::Vec4b>(1, 30), cv::Vec4b(200, 100, 0, 255));
+  EXPECT_EQ(img.at<cv::Vec4b>(10, 10), cv::Vec4b(10, 20, 30, 255));
+  opt.backgroundImage = cv::Mat(23, 37, CV_8UC3, cv::Scalar(1, 2, 3));
+  img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  EXPECT_EQ(img.at<cv::Vec4b>(1, 30), cv::Vec4b(1, 2, 3, 255));
+  opt.backgroundImage = cv::Mat(5, 5, CV_8UC3);
+  EXPECT_THROW(renderMesh(V, F, V, Eigen::VectorXd(), tex, opt), std::invalid_argument);
+}
+
+TEST(Render, TwoThreadsEqualOneAndFoldsAreDrawn) {
+  const cv::Mat tex = randomTexture(64, 64, true, 3);
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(0, 0, 64, 64, 12, 12, 0.3, 9, V, F);
+  Eigen::MatrixX2d D = V;
+  for (int v = 0; v < D.rows(); ++v) D.row(v) << 70 - 0.9 * V(v, 0) + 0.2 * V(v, 1), 5 + 0.8 * V(v, 1);  // mirrored
+  Eigen::VectorXd z = V.col(0) / 10.0;
+  RenderOptions opt;
+  opt.width = 80;
+  opt.height = 75;
+  const cv::Mat a = renderMesh(D, F, V, z, tex, opt);
+  opt.threads = 2;
+  const cv::Mat b = renderMesh(D, F, V, z, tex, opt);
+  EXPECT_EQ(maxAbsDiff(a, b), 0);
+  EXPECT_GT(a.at<cv::Vec4b>(40, 35)[3], 0);  // mirrored (negative area) triangles are drawn
+}
+
+TEST(Render, BadInputThrows) {
+  const cv::Mat tex(4, 4, CV_8UC4, cv::Scalar::all(255));
+  Eigen::MatrixX2d V(3, 2);
+  V << 0, 0, 1, 0, 0, 1;
+  Eigen::MatrixX3i F(1, 3);
+  F << 0, 1, 3;
+  EXPECT_THROW(renderMesh(V, F, V, Eigen::VectorXd(), tex), std::invalid_argument);
+  F << 0, 1, 2;
+  EXPECT_THROW(renderMesh(V, F, V, Eigen::VectorXd(2), tex), std::invalid_argument);
+  EXPECT_THROW(renderMesh(V, F, V, Eigen::VectorXd(), cv::Mat()), std::invalid_argument);
+}
+
+TEST(Render, TransparentTexelsHideNothingAndSoftEdgesBlendOverTheBody) {
+  // Texture: left half opaque red, right quarter transparent, last quarter half-transparent green.
+  cv::Mat tex(10, 40, CV_8UC4, cv::Scalar(0, 0, 255, 255));
+  tex(cv::Rect(20, 0, 10, 10)).setTo(cv::Scalar(0, 0, 0, 0));
+  tex(cv::Rect(30, 0, 10, 10)).setTo(cv::Scalar(0, 255, 0, 128));
+  Eigen::MatrixX2d V(6, 2), UV(6, 2);
+  V << 0, 0, 20, 0, 0, 20, 0, 0, 20, 0, 0, 20;  // two copies of the same triangle
+  UV << 2, 2, 8, 2, 2, 8, 22, 2, 28, 2, 22, 8;
+  Eigen::MatrixX3i F(2, 3);
+  F << 0, 1, 2, 3, 4, 5;
+  Eigen::VectorXd z(6);
+  z << 0, 0, 0, 1, 1, 1;  // the second (transparent-textured) copy is in front
+  RenderOptions opt;
+  opt.width = 20;
+  opt.height = 20;
+  cv::Mat img = renderMesh(V, F, UV, z, tex, opt);
+  EXPECT_EQ(img.at<cv::Vec4b>(5, 5), cv::Vec4b(0, 0, 255, 255));  // red shows through
+  UV.bottomRows(3) << 32, 2, 38, 2, 32, 8;  // front copy half-transparent green
+  img = renderMesh(V, F, UV, z, tex, opt);
+  const cv::Vec4b p = img.at<cv::Vec4b>(5, 5);
+  EXPECT_EQ(p[3], 255);
+  EXPECT_NEAR(p[1], 128, 2);  // green over red, 50/50
+  EXPECT_NEAR(p[2], 127, 2);
+}
+
+TEST(Render, ReusedRendererEqualsOneOff) {
+  const cv::Mat texBgra = randomTexture(64, 64, true, 8);
+  const RenderTexture tex = prepareTexture(texBgra);
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(4, 4, 60, 60, 7, 7, 0.3, 2, V, F);
+  MeshRenderer renderer;
+  RenderOptions big, small;
+  big.width = big.height = 70;
+  small.width = 30;
+  small.height = 20;
+  small.samples = 3;
+  const cv::Mat a = renderer.render(V, F, V, Eigen::VectorXd(), tex, big);
+  const cv::Mat b = renderer.render(V * 0.4, F, V, Eigen::VectorXd(), tex, small);  // smaller, after a bigger one
+  EXPECT_EQ(maxAbsDiff(b, renderMesh(V * 0.4, F, V, Eigen::VectorXd(), tex, small)), 0);
+  EXPECT_EQ(maxAbsDiff(renderer.render(V, F, V, Eigen::VectorXd(), tex, big), a), 0);
+}
