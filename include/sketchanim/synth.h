@@ -1,0 +1,139 @@
+// Synthetic ground truth: a procedurally drawn sketch, a driving video of a
+// different drawing of the same kind (same skeleton topology, different
+// proportions and textures) with known motion, and the truth for every stage
+// (sketch skeleton, video skeleton, per-frame tracks with visibility, masks).
+//
+// Coordinates are pixels of the image a thing was drawn on: origin at the
+// top-left pixel corner, x to the right, y down; points are (x, y).
+//
+// Characters are articulated parts (capsules, ellipses, polygons) attached to
+// the bones of a skeleton and drawn back to front in a fixed per-part depth
+// order. A joint is hidden in a frame when the front-most part covering the
+// joint's position is not one of the parts the joint belongs to (the parts on
+// the bones that meet at the joint); see SynthCase::tracks.
+//
+// Deterministic: the same options (seed included) give the same case, pixel
+// for pixel, on the same machine. All randomness comes from std::mt19937_64
+// seeded with the seed, through our own uniform/normal helpers.
+#pragma once
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sketchanim/skeleton.h"
+#include "sketchanim/tracks.h"
+
+namespace sketchanim {
+
+enum class SynthKind { Biped, Quadruped, Inanimate };
+
+/// Motions. Biped: Walk, Wave, Jump, Sway. Quadruped: Trot, Walk, Jump, Sway
+/// (head nod and tail wag). Inanimate: Sway, Jump (hop, lamp-like).
+enum class SynthMotion { Walk, Trot, Wave, Jump, Sway };
+
+/// "biped", "quadruped", "inanimate"; parse throws std::invalid_argument.
+std::string synthKindName(SynthKind kind);
+SynthKind parseSynthKind(const std::string& name);
+std::string synthMotionName(SynthMotion motion);
+
+/// What to generate. Every optional left empty is drawn from the seed.
+struct SynthOptions {
+  std::uint64_t seed = 1;
+  SynthKind kind = SynthKind::Biped;
+  std::optional<SynthMotion> motion;   ///< must suit the kind (see SynthMotion)
+  std::optional<int> frames;           ///< video frames; default 24..120
+  std::optional<int> videoWidth;       ///< default 256..720 (even)
+  std::optional<int> videoHeight;      ///< default 256..720 (even)
+  std::optional<double> fps;           ///< default 10..30
+  std::optional<int> sketchSide;       ///< longest side of the sketch; default 320..800
+  std::optional<bool> transparentSketch;  ///< default: 25% of seeds
+  /// Background: 0 plain, 1 gradient, 2 noise texture, 3 cluttered shapes.
+  std::optional<int> background;
+  std::optional<double> noiseSigma;    ///< camera noise, grey levels; default 0..4
+  std::optional<bool> motionBlur;      ///< sub-frame averaging; default 50% of seeds
+  /// Inanimate variant: "lamp" (5-joint chain), "tree" (6-joint star),
+  /// "plant" (5 joints); default drawn from the seed.
+  std::optional<std::string> inanimateVariant;
+  int supersample = 2;  ///< render at this factor and downsample (antialiasing)
+};
+
+struct SynthScene;  // internal render state (rig, parts, textures, background)
+
+/// A generated case. The video frames are rendered on demand by
+/// renderSynthFrame so a writer can stream them.
+struct SynthCase {
+  SynthOptions options;      ///< as given
+  SynthKind kind = SynthKind::Biped;
+  std::string variant;       ///< "biped", "quadruped", "lamp", "tree", "plant"
+  SynthMotion motion = SynthMotion::Walk;
+  int width = 0, height = 0, frames = 0;  ///< video size and length
+  double fps = 0;
+  int background = 0;        ///< resolved background style (see SynthOptions)
+  double noiseSigma = 0;     ///< resolved camera noise
+  bool motionBlur = false;   ///< resolved
+
+  cv::Mat sketch;            ///< CV_8UC4 BGRA drawing (alpha 0 outside when transparent)
+  bool sketchTransparent = false;
+  cv::Mat sketchMask;        ///< CV_8UC1, 255 inside the drawn character, same size as sketch
+  Skeleton sketchSkeleton;   ///< truth on the sketch (image size set)
+  Skeleton videoSkeleton;    ///< the input on frame 0 (image size set)
+  /// Truth for every frame. positions[0] equals videoSkeleton.joints exactly.
+  /// visible[f][j] is false when a part drawn in front of the joint's own
+  /// parts covers the joint's position in frame f.
+  Tracks tracks;
+  cv::Mat frameMask;         ///< CV_8UC1, 255 inside the character on frame 0
+  /// The sketch skeleton driven by the true motion, per frame (#frames
+  /// entries, each #J by 2, sketch pixels): every bone keeps its sketch
+  /// length and turns by the same signed angle its video bone turned since
+  /// frame 0; the root moves by the video root's displacement times the
+  /// sketch/video size ratio (and scales with the video's global scale).
+  std::vector<Eigen::MatrixX2d> sketchPoses;
+  /// Bone-length-ratio difference between the sketch and video characters:
+  /// max over bones of |(l_s/sum l_s) / (l_v/sum l_v) - 1| (>= 0.15 always).
+  double boneRatioDifference = 0;
+  std::vector<double> sketchBoneLengths;  ///< #B, in sketch pixels
+  std::vector<double> videoBoneLengths;   ///< #B, in video pixels at frame 0
+
+  std::shared_ptr<const SynthScene> scene;  ///< used by renderSynthFrame
+};
+
+/// Generates a case in memory (no I/O). Throws std::invalid_argument for
+/// options out of range (sizes < 64 or > 2048, frames < 2, motion unsuited to
+/// the kind, unknown variant).
+SynthCase makeSynthCase(const SynthOptions& options);
+
+/// Video frame f (0 <= f < c.frames) as CV_8UC4 BGRA, alpha 255, c.width by
+/// c.height: background, character, motion blur and camera noise (the MP4
+/// encoder adds the compression). Deterministic per (case, f); frames can be
+/// rendered in any order.
+cv::Mat renderSynthFrame(const SynthCase& c, int frame);
+
+/// The character alone on frame f: CV_8UC1 coverage (0..255), and optionally
+/// the front-most part label per pixel (CV_8UC1, 0 = none, else part index+1)
+/// at the video resolution.
+cv::Mat renderSynthCoverage(const SynthCase& c, int frame, cv::Mat* labels = nullptr);
+
+/// Per video-character part (in drawing order, label - 1 of
+/// renderSynthCoverage): the joints the part belongs to.
+std::vector<std::vector<int>> synthPartOwners(const SynthCase& c);
+
+/// Description of the case as JSON text (case.json): seed, kind, variant,
+/// motion, sizes, resolved parameters, bone lengths, the ratio difference and
+/// sketchPoses ("sketch_poses": per frame, per joint [x, y]).
+std::string synthCaseJson(const SynthCase& c);
+
+/// The bone-length-ratio difference used above (lengths #B each, > 0).
+double boneLengthRatioDifference(const std::vector<double>& a, const std::vector<double>& b);
+
+/// Draws a skeleton over an image (BGR or BGRA, returns BGR copy): bones as
+/// lines, joints as filled discs; joints with visible[j] == false as hollow
+/// red squares. visible may be empty (all visible).
+cv::Mat drawSkeletonOverlay(const cv::Mat& image, const Eigen::MatrixX2d& joints,
+                            const Eigen::MatrixX2i& bones, const std::vector<bool>& visible = {},
+                            const cv::Scalar& colour = cv::Scalar(40, 200, 40));
+
+}  // namespace sketchanim
