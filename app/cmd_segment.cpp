@@ -1,0 +1,95 @@
+// sketchanim segment --image I --out MASK.png [--kind sketch|frame]
+//                    [--skeleton K.json] [--video V]
+// Writes a mask (255 inside, 0 outside) of the sketch's drawing, or of the
+// character on a video frame (seeded by the skeleton drawn on it).
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "command.h"
+#include "sketchanim/error.h"
+#include "sketchanim/fs_util.h"
+#include "sketchanim/image_io.h"
+#include "sketchanim/segment.h"
+#include "sketchanim/skeleton.h"
+#include "sketchanim/video_io.h"
+
+namespace sketchanim::app {
+namespace {
+
+struct SegmentArgs {
+  std::string image, out, kind = "sketch", skeleton, video;
+  int samples = 15;
+};
+
+// Up to `count` frames spread evenly over the video (frame 0 included).
+std::vector<cv::Mat> sampleVideo(const std::string& path, int count) {
+  VideoReader reader(path);
+  int n = reader.info().frameCount;
+  std::vector<cv::Mat> out;
+  if (count < 3 || n < 3) return out;
+  int step = std::max(1, n / count);
+  cv::Mat f;
+  for (int i = 0; reader.read(f); ++i)
+    if (i % step == 0 && static_cast<int>(out.size()) < count) out.push_back(f.clone());
+  return out;
+}
+
+int runSegment(const SegmentArgs& a, Context& ctx) {
+  if (a.kind == "frame" && a.skeleton.empty()) {
+    std::fprintf(stderr, "error: --kind frame needs --skeleton K.json (the skeleton drawn on the frame)\n");
+    return 2;
+  }
+  std::vector<std::string> inputs{a.image};
+  if (!a.skeleton.empty()) inputs.push_back(a.skeleton);
+  if (!a.video.empty()) inputs.push_back(a.video);
+  checkOutputPath(a.out, inputs);
+
+  LoadedImage img = loadImage(a.image);
+  SegmentResult res;
+  if (a.kind == "frame") {
+    Skeleton sk = readSkeleton(a.skeleton);
+    if (std::string p = jointOutsideImage(sk, img.bgra.cols, img.bgra.rows); !p.empty())
+      throw inputError(a.skeleton, p + " of " + a.image);
+    std::vector<cv::Mat> samples;
+    if (!a.video.empty()) {
+      samples = sampleVideo(a.video, a.samples);
+      if (!samples.empty() && samples.front().size() != img.bgra.size())
+        throw inputError(a.video, "frames are " + std::to_string(samples.front().cols) + "x" +
+                                      std::to_string(samples.front().rows) + " but " + a.image + " is " +
+                                      std::to_string(img.bgra.cols) + "x" + std::to_string(img.bgra.rows));
+    }
+    res = segmentFrame(img.bgra, sk, samples);
+  } else {
+    res = segmentSketch(img.bgra, img.hasAlpha);
+  }
+  if (res.status == SegmentStatus::EmptyMask) throw inputError(a.image, "nothing found to segment (the mask is empty)");
+  if (res.status != SegmentStatus::Ok) throw inputError(a.image, res.message);
+  for (const auto& w : res.warnings) ctx.warn(a.image + ": " + w);
+  writePng(a.out, res.mask);
+  ctx.info("segment: " + a.out + " (" + res.method + ", " + std::to_string(cv::countNonZero(res.mask)) +
+           " pixels inside)");
+  return 0;
+}
+
+Registrar reg("segment", "Mask of a sketch's drawing, or of the character on a video frame", 30,
+              [](CLI::App& sub, Context& ctx) -> Action {
+                auto a = std::make_shared<SegmentArgs>();
+                sub.add_option("--image", a->image, "the sketch, or the video frame")->required();
+                sub.add_option("--out", a->out, "output mask PNG (255 inside, 0 outside)")->required();
+                sub.add_option("--kind", a->kind, "sketch (paper or alpha) or frame (video frame + skeleton)")
+                    ->check(CLI::IsMember({"sketch", "frame"}))
+                    ->capture_default_str();
+                sub.add_option("--skeleton", a->skeleton, "skeleton drawn on the frame (needed for --kind frame)");
+                sub.add_option("--video", a->video,
+                               "the video the frame comes from: its median frame models a still background");
+                sub.add_option("--samples", a->samples, "frames sampled from --video for the median")
+                    ->check(CLI::Range(3, 200))
+                    ->capture_default_str();
+                return [a, &ctx]() { return runSegment(*a, ctx); };
+              });
+
+}  // namespace
+}  // namespace sketchanim::app

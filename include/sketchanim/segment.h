@@ -1,0 +1,141 @@
+// Segmentation (stages 1 and 2): a binary mask of the character in a sketch
+// (paper/background model, or the alpha channel) and in the first frame of
+// the driving video (GrabCut seeded by the user skeleton, or a background
+// model when the background is flat or the camera is still).
+// Masks are CV_8UC1, 255 inside and 0 outside, the size of the input image;
+// pixel (x, y) is mask.at<uchar>(y, x). Skeleton points are pixels (x, y),
+// origin at the top-left pixel corner, y down. A user-supplied mask always
+// wins: callers skip these functions when the user gives one.
+#pragma once
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "sketchanim/skeleton.h"
+
+namespace sketchanim {
+
+enum class SegmentStatus {
+  Ok,          ///< a mask was found (warnings may still be set)
+  EmptyMask,   ///< nothing was found: the mask is all 0
+  BadInput,    ///< empty image or wrong type (message says which)
+};
+
+struct SegmentResult {
+  cv::Mat mask;                       ///< CV_8UC1, 255 inside, 0 outside
+  SegmentStatus status = SegmentStatus::Ok;
+  std::string message;                ///< why, when status != Ok
+  std::vector<std::string> warnings;  ///< e.g. "character touches the image border"
+  std::string method;                 ///< what was used: "alpha", "paper", "grabcut", "background", "median-background"
+};
+
+/// Options of segmentSketch. Sizes given as a fraction are relative to the
+/// image diagonal D, so the result does not depend on the resolution.
+struct SketchSegmentOptions {
+  /// Alpha path: pixels with alpha >= alphaThreshold are inside. Default 1:
+  /// every visible pixel, soft edges included (the renderer keeps the alpha,
+  /// so the mesh must cover all of it).
+  int alphaThreshold = 1;
+  /// Paper model, two estimates on a reduced copy:
+  /// - the paper under strokes: the image closed (max then min filter) with a
+  ///   disk of strokeScale * D, then blurred; it follows uneven light and
+  ///   shadows wider than the disk. A pixel is a stroke when its darkening
+  ///   1 - I/B in any colour channel exceeds darkThreshold;
+  /// - the paper's tint: the median chroma (max - min channel, 0..255) of
+  ///   the page. A pixel is colour when its chroma exceeds the tint's by
+  ///   chromaThreshold; shadows are grey, so they never count.
+  /// Wide dark fills without colour are found from their edges: their inside
+  /// is enclosed by what was found and is filled as a hole (below).
+  double strokeScale = 0.035;
+  double darkThreshold = 0.16;
+  double chromaThreshold = 40;
+  /// Gaps in outlines up to closeScale * D are bridged (morphological close)
+  /// to find the areas they enclose; the mask's edge follows the ink closed
+  /// only by edgeCloseScale * D, so concavities (between fingers or stems)
+  /// are not filled.
+  double closeScale = 0.012;
+  double edgeCloseScale = 0.004;
+  /// Holes (paper enclosed by the drawing): holes up to keepHoleFraction of
+  /// the drawing's area are filled. A larger hole is filled when it is the
+  /// inside of an uncoloured body: a ring of holeRingScale * D around it
+  /// reaches the paper outside the drawing on at least holeOutlineFraction of
+  /// its area (the body is enclosed by a thin outline). Otherwise it is a real
+  /// opening (between legs whose feet touch, under a bench's back) and stays
+  /// open. keepHoleFraction = 1 fills every hole.
+  double keepHoleFraction = 0.004;
+  double holeRingScale = 0.025;
+  double holeOutlineFraction = 0.2;
+  /// Component rule: the largest component is the character. Another component
+  /// is kept when its area is at least partMinFraction of the largest and its
+  /// distance to the kept mask is at most partMaxDistance * D (a ball held in
+  /// a hand, a detached hat); everything else (specks, page marks, text far
+  /// away) is dropped.
+  double partMinFraction = 0.002;
+  double partMaxDistance = 0.04;
+  /// The edge is smoothed by a Gaussian of this fraction of D and re-thresholded.
+  double smoothScale = 0.002;
+  /// The final mask is grown (or, negative, shrunk) by this fraction of D.
+  double growScale = 0;
+};
+
+/// Segments a sketch. bgra: CV_8UC4 (or CV_8UC3 BGR, treated as opaque).
+/// hasAlpha: the image has a meaningful alpha channel (LoadedImage::hasAlpha);
+/// then the mask is alpha >= alphaThreshold with specks dropped by the
+/// component rule; otherwise the paper model above is used.
+SegmentResult segmentSketch(const cv::Mat& bgra, bool hasAlpha, const SketchSegmentOptions& options = {});
+
+struct FrameSegmentOptions {
+  /// Bones are drawn as sure foreground with this thickness, a fraction of the
+  /// skeleton's bounding-box diagonal (at least 3 px).
+  double boneThickness = 0.03;
+  /// Probable foreground: within fgMargin * (skeleton box diagonal) of a
+  /// bone; elsewhere probable background; a border band of borderWidth px is
+  /// sure background. With a background model, pixels like the background
+  /// outside the skeleton's box grown by boxMargin are sure background.
+  double fgMargin = 0.05;
+  double boxMargin = 0.25;
+  int borderWidth = 3;
+  /// GrabCut iterations without / with a background model.
+  int grabCutIterations = 5;
+  int grabCutIterationsWithModel = 2;
+  /// Work on an image whose longest side is at most this (GrabCut is slow);
+  /// the mask is scaled back.
+  int maxSide = 512;
+  /// Flat background: when 3/4 of the border pixels are within
+  /// flatBorderTolerance (max channel difference, 0..255) of the border's
+  /// median colour, that colour is the background: pixels farther than
+  /// flatThreshold from it are probable foreground, pixels nearer than
+  /// 0.35 * flatThreshold outside the skeleton's grown box sure background.
+  double flatBorderTolerance = 12;
+  double flatThreshold = 20;
+  /// Still camera: with sampleFrames, the per-pixel median of the frames is the
+  /// background when 90% of a border band agrees with it (no flat background
+  /// found first); pixels farther than medianThreshold from it are probable
+  /// foreground, as for the flat background.
+  double medianThreshold = 30;
+  /// With a background model, pixels next to the GrabCut mask that differ
+  /// from the background by more than rimThreshold (anti-aliased edge pixels)
+  /// are added; 0 turns this off.
+  double rimThreshold = 0;
+  /// Holes of the GrabCut mask up to keepHoleFraction of its area are filled;
+  /// larger ones stay open when most of their pixels have the background
+  /// model's colour (a gap between legs), or, without a background model,
+  /// when they are larger than keepHoleFractionNoModel.
+  double keepHoleFraction = 0.002;
+  double keepHoleFractionNoModel = 0.02;
+  /// The mask's edge smoothing and component rule as in SketchSegmentOptions.
+  double smoothScale = 0.002;
+  double partMinFraction = 0.002;
+  double partMaxDistance = 0.03;
+};
+
+/// Segments the video's first frame bgr (CV_8UC3, or CV_8UC4) seeded by the
+/// user skeleton drawn on it. sampleFrames: optional frames of the same video
+/// (CV_8UC3, same size), used to build a still-camera median background;
+/// pass {} when not available. Throws std::invalid_argument if a joint lies
+/// outside the image (callers check with jointOutsideImage first).
+SegmentResult segmentFrame(const cv::Mat& bgr, const Skeleton& skeleton,
+                           const std::vector<cv::Mat>& sampleFrames = {},
+                           const FrameSegmentOptions& options = {});
+
+}  // namespace sketchanim

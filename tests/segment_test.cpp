@@ -1,0 +1,297 @@
+// Tests of sketch and frame segmentation on pictures drawn here with known
+// masks: paper with uneven light and noise, outlines with gaps, uncoloured
+// bodies, detached parts and specks, alpha, frames on clutter; and the CLI.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "sketchanim/metrics.h"
+#include "sketchanim/segment.h"
+#include "sketchanim/skeleton.h"
+#include "test_util.h"
+
+namespace sketchanim {
+namespace {
+
+using testing::freshTempDir;
+using testing::runCli;
+
+// Paper: off-white with a strong lighting gradient, a soft shadow and noise.
+cv::Mat paper(int w, int h, unsigned seed) {
+  cv::Mat img(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double light = 250 - 70.0 * x / w - 30.0 * y / h;                            // gradient
+      double shadow = 45 * std::exp(-std::pow((x - 0.85 * w) / (0.12 * w), 2.0));  // a soft band
+      double v = light - shadow;
+      img.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(v - 12), cv::saturate_cast<uchar>(v - 4),
+                                          cv::saturate_cast<uchar>(v));
+    }
+  cv::Mat noise(h, w, CV_16SC3);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 6);
+  cv::Mat out;
+  img.convertTo(out, CV_16SC3);
+  out += noise;
+  out.convertTo(img, CV_8UC3);
+  return img;
+}
+
+struct Drawn {
+  cv::Mat image;  // BGR
+  cv::Mat mask;   // the truth, 255 inside
+};
+
+// A character: a filled body with an outline, an UNCOLOURED head (outline
+// only, with a small gap), arms as thick strokes, a ball held near a hand
+// (detached by a few pixels), a far speck of dirt.
+Drawn drawCharacter(int w, int h, unsigned seed) {
+  Drawn d;
+  d.image = paper(w, h, seed);
+  d.mask = cv::Mat::zeros(h, w, CV_8UC1);
+  const cv::Scalar ink(50, 50, 55), fill(60, 140, 230), red(40, 40, 200);
+  const int t = 5;  // outline thickness
+  cv::Point body(w / 2, h / 2 + 30), head(w / 2, h / 2 - 70);
+  cv::Size bodyAxes(70, 95);
+  // Truth: the outer edge of each outline.
+  cv::ellipse(d.mask, body, bodyAxes + cv::Size(t / 2, t / 2), 0, 0, 360, cv::Scalar(255), cv::FILLED);
+  cv::circle(d.mask, head, 42 + t / 2, cv::Scalar(255), cv::FILLED);
+  cv::line(d.mask, {w / 2 - 60, h / 2}, {w / 2 - 150, h / 2 - 40}, cv::Scalar(255), 12);
+  cv::line(d.mask, {w / 2 + 60, h / 2}, {w / 2 + 150, h / 2 - 40}, cv::Scalar(255), 12);
+  cv::circle(d.mask, {w / 2 + 150 + 24, h / 2 - 40 - 8}, 16, cv::Scalar(255), cv::FILLED);
+  // Drawing.
+  cv::ellipse(d.image, body, bodyAxes, 0, 0, 360, fill, cv::FILLED, cv::LINE_AA);
+  cv::ellipse(d.image, body, bodyAxes, 0, 0, 360, ink, t, cv::LINE_AA);
+  cv::ellipse(d.image, head, cv::Size(42, 42), 0, 10, 355, ink, t, cv::LINE_AA);  // 5-degree gap (~4 px)
+  cv::line(d.image, {w / 2 - 60, h / 2}, {w / 2 - 150, h / 2 - 40}, red, 12, cv::LINE_AA);
+  cv::line(d.image, {w / 2 + 60, h / 2}, {w / 2 + 150, h / 2 - 40}, red, 12, cv::LINE_AA);
+  cv::circle(d.image, {w / 2 + 150 + 24, h / 2 - 40 - 8}, 16, cv::Scalar(40, 200, 40), cv::FILLED, cv::LINE_AA);
+  // Dirt far away (not part of the truth).
+  cv::circle(d.image, {25, h - 25}, 3, ink, cv::FILLED);
+  return d;
+}
+
+bool isBinary(const cv::Mat& m) {
+  if (m.type() != CV_8UC1) return false;
+  return cv::countNonZero((m != 0) & (m != 255)) == 0;
+}
+
+TEST(SegmentSketch, PaperWithUnevenLightMatchesTruth) {
+  for (unsigned seed : {1u, 2u}) {
+    Drawn d = drawCharacter(480, 420, seed);
+    SegmentResult r = segmentSketch(d.image, false);
+    ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
+    EXPECT_EQ(r.method, "paper");
+    EXPECT_TRUE(isBinary(r.mask));
+    EXPECT_EQ(r.mask.size(), d.image.size());
+    // Measured 0.92-0.94: the strong shadow band eats into the ball's edge.
+    double iou = maskIoU(r.mask, d.mask);
+    EXPECT_GE(iou, 0.90) << "seed " << seed;
+    // The uncoloured head (outline with a gap) is filled.
+    EXPECT_EQ(r.mask.at<uchar>(420 / 2 - 70, 480 / 2), 255);
+    // The ball held near the hand is kept, the far speck dropped.
+    EXPECT_EQ(r.mask.at<uchar>(420 / 2 - 48, 480 / 2 + 174), 255);
+    EXPECT_EQ(r.mask.at<uchar>(420 - 25, 25), 0);
+    EXPECT_TRUE(r.warnings.empty());
+  }
+}
+
+TEST(SegmentSketch, BlankPaperGivesAnEmptyMask) {
+  cv::Mat img = paper(300, 200, 7);
+  SegmentResult r = segmentSketch(img, false);
+  EXPECT_EQ(r.status, SegmentStatus::EmptyMask);
+  EXPECT_EQ(cv::countNonZero(r.mask), 0);
+}
+
+TEST(SegmentSketch, RealOpeningBetweenThickPartsStaysOpen) {
+  // A thick ring (like a bench's back, seat and posts around a gap): the
+  // gap is paper surrounded by drawing on every side but is not a body.
+  cv::Mat img(300, 300, CV_8UC3, cv::Scalar(245, 245, 245));
+  cv::Mat truth = cv::Mat::zeros(300, 300, CV_8UC1);
+  cv::rectangle(img, cv::Rect(40, 40, 220, 220), cv::Scalar(120, 60, 30), cv::FILLED);
+  cv::rectangle(img, cv::Rect(90, 130, 120, 40), cv::Scalar(245, 245, 245), cv::FILLED);
+  cv::rectangle(truth, cv::Rect(40, 40, 220, 220), cv::Scalar(255), cv::FILLED);
+  cv::rectangle(truth, cv::Rect(90, 130, 120, 40), cv::Scalar(0), cv::FILLED);
+  SegmentResult r = segmentSketch(img, false);
+  ASSERT_EQ(r.status, SegmentStatus::Ok);
+  EXPECT_EQ(r.mask.at<uchar>(150, 150), 0);
+  EXPECT_GE(maskIoU(r.mask, truth), 0.97);
+}
+
+TEST(SegmentSketch, AlphaChannelIsUsed) {
+  cv::Mat img(200, 240, CV_8UC4, cv::Scalar(255, 255, 255, 0));
+  cv::Mat truth = cv::Mat::zeros(200, 240, CV_8UC1);
+  // White colour on transparent: colour alone could never find it.
+  cv::ellipse(img, {120, 100}, {60, 40}, 20, 0, 360, cv::Scalar(255, 255, 255, 255), cv::FILLED);
+  cv::ellipse(truth, {120, 100}, {60, 40}, 20, 0, 360, cv::Scalar(255), cv::FILLED);
+  img.at<cv::Vec4b>(10, 10) = cv::Vec4b(0, 0, 0, 255);  // a stray opaque pixel
+  SegmentResult r = segmentSketch(img, true);
+  ASSERT_EQ(r.status, SegmentStatus::Ok);
+  EXPECT_EQ(r.method, "alpha");
+  EXPECT_TRUE(isBinary(r.mask));
+  EXPECT_GE(maskIoU(r.mask, truth), 0.99);
+  EXPECT_EQ(r.mask.at<uchar>(10, 10), 0);
+}
+
+TEST(SegmentSketch, CharacterTouchingTheBorderWarns) {
+  cv::Mat img(200, 200, CV_8UC3, cv::Scalar(240, 240, 240));
+  cv::rectangle(img, cv::Rect(0, 60, 120, 80), cv::Scalar(30, 30, 200), cv::FILLED);
+  SegmentResult r = segmentSketch(img, false);
+  ASSERT_EQ(r.status, SegmentStatus::Ok);
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_EQ(r.warnings[0], "character touches the image border");
+}
+
+TEST(SegmentSketch, BadInputIsReported) {
+  EXPECT_EQ(segmentSketch(cv::Mat(), false).status, SegmentStatus::BadInput);
+  EXPECT_EQ(segmentSketch(cv::Mat::zeros(10, 10, CV_32FC3), false).status, SegmentStatus::BadInput);
+}
+
+// A frame: a cluttered background (blocks of colour, texture) with a
+// character (torso, head, limbs) and the skeleton drawn on it.
+struct Frame {
+  cv::Mat image, mask;
+  Skeleton skeleton;
+};
+
+Skeleton figureSkeleton(double dx) {
+  Skeleton s;
+  s.joints.resize(6, 2);
+  s.joints << 160 + dx, 80,  // head
+      160 + dx, 120,         // neck
+      160 + dx, 190,         // pelvis
+      110 + dx, 140,         // left hand
+      210 + dx, 140,         // right hand
+      160 + dx, 250;         // foot
+  s.bones.resize(5, 2);
+  s.bones << 0, 1, 1, 2, 1, 3, 1, 4, 2, 5;
+  for (int j = 0; j < 6; ++j) s.names.push_back("j" + std::to_string(j));
+  return s;
+}
+
+void drawFigure(cv::Mat& img, cv::Mat& mask, double dx) {
+  auto P = [&](double x, double y) { return cv::Point(static_cast<int>(x + dx), static_cast<int>(y)); };
+  const cv::Scalar skin(120, 170, 230), shirt(200, 60, 40), legs(40, 40, 40);
+  cv::circle(img, P(160, 80), 24, skin, cv::FILLED);
+  cv::circle(mask, P(160, 80), 24, cv::Scalar(255), cv::FILLED);
+  cv::rectangle(img, cv::Rect(P(130, 105), P(190, 195)), shirt, cv::FILLED);
+  cv::rectangle(mask, cv::Rect(P(130, 105), P(190, 195)), cv::Scalar(255), cv::FILLED);
+  for (auto [a, b] : {std::pair{P(135, 120), P(110, 140)}, std::pair{P(185, 120), P(210, 140)}}) {
+    cv::line(img, a, b, shirt, 14);
+    cv::line(mask, a, b, cv::Scalar(255), 14);
+  }
+  cv::rectangle(img, cv::Rect(P(145, 190), P(175, 255)), legs, cv::FILLED);
+  cv::rectangle(mask, cv::Rect(P(145, 190), P(175, 255)), cv::Scalar(255), cv::FILLED);
+}
+
+cv::Mat clutter(int w, int h, unsigned seed) {
+  cv::Mat img(h, w, CV_8UC3);
+  cv::RNG rng(seed);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      img.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(90 + 40 * std::sin(x * 0.05)),
+                                          static_cast<uchar>(150 + 30 * std::cos(y * 0.04)), 110);
+  for (int k = 0; k < 25; ++k) {
+    cv::Point a(rng.uniform(0, w), rng.uniform(0, h));
+    cv::Size s(rng.uniform(10, 60), rng.uniform(10, 60));
+    cv::Scalar c(rng.uniform(60, 200), rng.uniform(120, 220), rng.uniform(60, 160));
+    cv::rectangle(img, cv::Rect(a, s), c, cv::FILLED);
+  }
+  cv::Mat noise(h, w, CV_8UC3);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 12);
+  img += noise;
+  return img;
+}
+
+TEST(SegmentFrame, CharacterOnClutterWithSkeleton) {
+  cv::Mat img = clutter(320, 300, 3), mask = cv::Mat::zeros(300, 320, CV_8UC1);
+  drawFigure(img, mask, 0);
+  SegmentResult r = segmentFrame(img, figureSkeleton(0));
+  ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
+  EXPECT_EQ(r.method, "grabcut");
+  EXPECT_TRUE(isBinary(r.mask));
+  EXPECT_GE(maskIoU(r.mask, mask), 0.85);  // measured 0.88 (clutter with the character's colours)
+}
+
+TEST(SegmentFrame, FlatBackgroundIsModelledDirectly) {
+  cv::Mat img(300, 320, CV_8UC3, cv::Scalar(250, 250, 250)), mask = cv::Mat::zeros(300, 320, CV_8UC1);
+  drawFigure(img, mask, 0);
+  SegmentResult r = segmentFrame(img, figureSkeleton(0));
+  ASSERT_EQ(r.status, SegmentStatus::Ok);
+  EXPECT_EQ(r.method, "background");
+  EXPECT_GE(maskIoU(r.mask, mask), 0.97);
+}
+
+TEST(SegmentFrame, StillCameraMedianBackground) {
+  const cv::Mat bg = clutter(480, 300, 5);
+  std::vector<cv::Mat> frames;
+  cv::Mat truth;
+  for (int k = 0; k < 7; ++k) {  // the character walks 50 px per frame
+    cv::Mat f = bg.clone(), m = cv::Mat::zeros(300, 480, CV_8UC1);
+    drawFigure(f, m, -70 + 50.0 * k);
+    if (k == 3) truth = m;
+    frames.push_back(f);
+  }
+  SegmentResult r = segmentFrame(frames[3], figureSkeleton(80), frames);
+  ASSERT_EQ(r.status, SegmentStatus::Ok);
+  EXPECT_EQ(r.method, "median-background");
+  EXPECT_GE(maskIoU(r.mask, truth), 0.93);
+}
+
+TEST(SegmentFrame, JointOutsideTheImageThrows) {
+  cv::Mat img(100, 100, CV_8UC3, cv::Scalar(250, 250, 250));
+  EXPECT_THROW(segmentFrame(img, figureSkeleton(0)), std::invalid_argument);
+}
+
+TEST(SegmentCli, WritesABinaryMaskAndRefusesBadInput) {
+  auto dir = freshTempDir();
+  Drawn d = drawCharacter(480, 420, 4);
+  const std::string sketch = (dir / "sketch.png").string(), out = (dir / "mask.png").string();
+  ASSERT_TRUE(cv::imwrite(sketch, d.image));
+  auto ok = runCli({"segment", "--image", sketch, "--out", out});
+  ASSERT_EQ(ok.exitCode, 0) << ok.err;
+  cv::Mat m = cv::imread(out, cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(m.empty());
+  EXPECT_TRUE(isBinary(m));
+  EXPECT_GE(maskIoU(m, d.mask), 0.90);
+
+  auto missing = runCli({"segment", "--image", (dir / "nope.png").string(), "--out", out});
+  EXPECT_EQ(missing.exitCode, 1);
+  EXPECT_NE(missing.err.find("nope.png"), std::string::npos) << missing.err;
+
+  auto same = runCli({"segment", "--image", sketch, "--out", sketch});
+  EXPECT_EQ(same.exitCode, 1);
+  EXPECT_NE(same.err.find("sketch.png"), std::string::npos) << same.err;
+
+  const std::string blank = (dir / "blank.png").string(), blankOut = (dir / "blank_mask.png").string();
+  ASSERT_TRUE(cv::imwrite(blank, paper(200, 150, 9)));
+  auto empty = runCli({"segment", "--image", blank, "--out", blankOut});
+  EXPECT_EQ(empty.exitCode, 1);
+  EXPECT_NE(empty.err.find("blank.png"), std::string::npos) << empty.err;
+  EXPECT_FALSE(std::filesystem::exists(blankOut));
+
+  auto noSkeleton = runCli({"segment", "--image", sketch, "--out", out, "--kind", "frame"});
+  EXPECT_EQ(noSkeleton.exitCode, 2);
+}
+
+TEST(SegmentCli, FrameWithSkeleton) {
+  auto dir = freshTempDir();
+  cv::Mat img = clutter(320, 300, 3), mask = cv::Mat::zeros(300, 320, CV_8UC1);
+  drawFigure(img, mask, 0);
+  const std::string frame = (dir / "frame.png").string(), out = (dir / "mask.png").string();
+  const std::string skel = (dir / "k.json").string(), far = (dir / "far.json").string();
+  ASSERT_TRUE(cv::imwrite(frame, img));
+  testing::writeFile(skel, skeletonToJson(figureSkeleton(0)));
+  auto ok = runCli({"segment", "--image", frame, "--out", out, "--kind", "frame", "--skeleton", skel});
+  ASSERT_EQ(ok.exitCode, 0) << ok.err;
+  EXPECT_GE(maskIoU(cv::imread(out, cv::IMREAD_GRAYSCALE), mask), 0.85);
+
+  testing::writeFile(far, skeletonToJson(figureSkeleton(400)));
+  auto outside = runCli({"segment", "--image", frame, "--out", out, "--kind", "frame", "--skeleton", far});
+  EXPECT_EQ(outside.exitCode, 1);
+  EXPECT_NE(outside.err.find("far.json"), std::string::npos) << outside.err;
+}
+
+}  // namespace
+}  // namespace sketchanim
