@@ -23,7 +23,7 @@ struct DemoArgs {
   std::string out = "sketchanim-demo";
   std::string kind = "biped";
   std::string tracker = "best";
-  unsigned long long seed = 7;
+  unsigned long long seed = 1;
 };
 
 int runDemo(const DemoArgs& a, Context& ctx) {
@@ -38,7 +38,8 @@ int runDemo(const DemoArgs& a, Context& ctx) {
   SynthOptions so;
   so.seed = a.seed;
   so.kind = parseSynthKind(a.kind);
-  if (so.kind == SynthKind::Biped) so.motion = SynthMotion::Walk;
+  // A frontal first frame (limbs apart) makes the mapping easy to see.
+  if (so.kind == SynthKind::Biped) so.motion = SynthMotion::Wave;
   so.frames = 48;
   so.videoWidth = 384;
   so.videoHeight = 384;

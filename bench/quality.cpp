@@ -185,7 +185,18 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
 
   MeshResult tm = buildMesh(bs, c.sketchSkeleton);
   BbwResult tw = boundedBiharmonicWeights(tm.mesh.V, tm.mesh.F, c.sketchSkeleton.joints, c.sketchSkeleton.bones);
-  std::vector<Eigen::MatrixX2d> truth = skin(tm.mesh, tw.W, c.sketchSkeleton, c.sketchPoses);
+  // The truth under the paper's model: every frame, the true sketch skeleton's
+  // bones point like the true video bones (Eq. 2 against that frame, sketch
+  // lengths kept), with the root where the true motion puts it.
+  TreeOrder order = bfsOrder(c.videoSkeleton, chooseRoot(c.videoSkeleton));
+  std::vector<Eigen::MatrixX2d> truthPoses;
+  for (int f = 0; f < c.frames; ++f) {
+    Eigen::MatrixX2d P = matchPose(c.sketchSkeleton.joints, c.tracks.positions[f], c.videoSkeleton, order);
+    Eigen::RowVector2d shift = c.sketchPoses[f].row(order.root) - P.row(order.root);
+    P.rowwise() += shift;
+    truthPoses.push_back(P);
+  }
+  std::vector<Eigen::MatrixX2d> truth = skin(tm.mesh, tw.W, c.sketchSkeleton, truthPoses);
   const int pad = std::max(c.sketch.cols, c.sketch.rows) / 2;
   double iouSum = 0, flipped = 0, p95 = 0;
   int n = std::min(ours.size(), truth.size());

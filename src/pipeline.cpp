@@ -318,7 +318,18 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
   if (sink) {
     StageTimer t(r.timings, "render");
     if (begin) begin(r.outputWidth, r.outputHeight, r.outputFps);
-    RenderTexture texture = prepareTexture(input.sketch);
+    // Paper outside the silhouette but inside a boundary triangle stays see-through:
+    // the texture's alpha is limited by the (slightly softened) sketch mask.
+    cv::Mat textureImage = input.sketch.clone();
+    {
+      cv::Mat soft, alpha;
+      cv::GaussianBlur(r.sketchMask, soft, cv::Size(3, 3), 0.8);
+      cv::extractChannel(textureImage, alpha, 3);
+      cv::min(alpha, soft, alpha);
+      cv::insertChannel(alpha, textureImage, 3);
+    }
+    RenderTexture texture = prepareTexture(textureImage);
+    MeshRenderer renderer;
     RenderOptions ro;
     ro.width = r.outputWidth;
     ro.height = r.outputHeight;
@@ -332,7 +343,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     Eigen::MatrixX2d V;
     for (int k = 0; k < r.outputFrames; ++k) {
       deformFrame(k, V);
-      cv::Mat frame = renderMesh(V, r.mesh.F, r.mesh.V, r.vertexDepth, texture, ro);
+      cv::Mat frame = renderer.render(V, r.mesh.F, r.mesh.V, r.vertexDepth, texture, ro);
       sink(frame, k);
       progress("render", (k + 1) / static_cast<double>(r.outputFrames));
     }

@@ -1,0 +1,118 @@
+// Stage 6: tracking the video skeleton through the video, with per-joint
+// visibility. Classical and CPU-only: many points on the character around each
+// bone are tracked with optical flow (forward-backward checked), re-matched
+// against frame 0 to stop drift, and each joint is placed by a robust
+// (Cauchy IRLS) local affine fit of the points around it ("track together").
+// A joint whose neighbourhood points are lost (occluded) is hidden and carried
+// with its parent by the skeleton until its points are re-acquired.
+//
+// Coordinates are pixels of the video frame: origin at the top-left pixel
+// corner, x to the right, y down; points are (x, y).
+//
+// Memory is flat in the number of frames: the tracker keeps frame 0 and the
+// previous frame only. Deterministic: same frames, same options, same output.
+#pragma once
+#include <Eigen/Core>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "sketchanim/skeleton.h"
+#include "sketchanim/tracks.h"
+
+namespace sketchanim {
+
+enum class TrackerMode {
+  Fast,  ///< pyramidal Lucas-Kanade on the points; faster than real time
+  Best,  ///< DIS dense flow + LK re-matching against frame 0 every frame; most accurate
+};
+
+/// "fast" / "best" (the CLI's --tracker). Throws InputError for anything else.
+TrackerMode trackerModeFromString(const std::string& name);
+const char* trackerModeName(TrackerMode mode);
+
+struct TrackOptions {
+  TrackerMode mode = TrackerMode::Best;
+  /// Frames are processed at most this large (longest side, pixels); larger
+  /// videos are downscaled for flow and the results scaled back. 0 = never.
+  int workMaxSide = 640;
+  /// Points sampled on the character in frame 0 (grid inside the mask, or
+  /// inside a band around the bones when there is no mask). 0 = mode default
+  /// (Best 2000, Fast 800).
+  int maxPoints = 0;
+  /// Half-width of the band around the bones used when no mask is given,
+  /// pixels of the input frame; 0 = auto (0.3 x median bone length, >= 4 px).
+  double bandRadius = 0;
+  /// Radius of each joint's neighbourhood (points used to place it), pixels of
+  /// the input frame; 0 = auto (0.45 x shortest incident bone, clamped to
+  /// [6, 0.05 x frame diagonal]).
+  double neighbourhoodRadius = 0;
+  /// Points whose forward-backward flow error exceeds this (work pixels) are lost.
+  double fbThreshold = 1.5;
+  /// Re-match lost and live points against frame 0 every N frames (LK from
+  /// frame 0 starting at the current estimate); 0 = mode default (Best 1, Fast 4).
+  int rematchInterval = 0;
+  /// A re-matched point is accepted when it lands within this many work pixels
+  /// of its prediction and passes the forward-backward check back to frame 0.
+  double rematchRadius = 3.0;
+  /// A joint is hidden when the weight of its live neighbourhood points falls
+  /// below this fraction of its frame-0 weight.
+  double minVisibleFraction = 0.15;
+  /// A joint is placed by its own points' fit while their live weight is at
+  /// least this fraction of its frame-0 weight; below, it is carried with its
+  /// parent by the skeleton.
+  double minFitFraction = 0.35;
+  /// Points whose residual to their joint's robust fit exceeds this (work
+  /// pixels, plus 10% of their distance to the joint) are dropped as moving
+  /// with something else (an occluder, another part).
+  double outlierResidual = 3.0;
+  /// A bone's length may change by at most this fraction per frame.
+  double maxBoneStretchPerFrame = 0.12;
+  /// A bone's length stays within [1/maxBoneScale, maxBoneScale] x its frame-0 length.
+  double maxBoneScale = 1.6;
+};
+
+/// One frame's result.
+struct TrackStep {
+  Eigen::MatrixX2d positions;  ///< #J by 2 joint positions (x, y), input-frame pixels
+  std::vector<bool> visible;   ///< #J flags
+  int livePoints = 0;          ///< tracked points currently alive (diagnostic)
+};
+
+/// Stateful tracker, fed frame by frame. Frame 0 is given to the constructor
+/// and its result is the skeleton's joints exactly, all visible.
+class SkeletonTracker {
+ public:
+  /// s: the video skeleton on frame 0 (valid: skeletonProblem(s) empty).
+  /// frame0Bgr: CV_8UC3 BGR frame 0. mask0: optional CV_8UC1 (>127 inside),
+  /// same size as the frame, may be empty. Throws std::invalid_argument for an
+  /// empty frame, a mask of another size, or an invalid skeleton.
+  SkeletonTracker(const Skeleton& s, const cv::Mat& frame0Bgr, const cv::Mat& mask0,
+                  const TrackOptions& options = {});
+  ~SkeletonTracker();
+  SkeletonTracker(const SkeletonTracker&) = delete;
+  SkeletonTracker& operator=(const SkeletonTracker&) = delete;
+
+  /// The result for frame 0 (the skeleton's joints, all visible).
+  TrackStep first() const;
+  /// Tracks the next frame (CV_8UC3 BGR, the size of frame 0).
+  TrackStep step(const cv::Mat& frameBgr);
+  /// Index of the frame the last step() returned (0 before any step).
+  int frameIndex() const;
+  /// Frame-0 positions of the sampled points, #P by 2 (diagnostic).
+  Eigen::MatrixX2d samplePoints() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Convenience: tracks a whole clip held in memory (frames[0] is frame 0).
+/// Returns Tracks with width/height from the frames, the given fps and the
+/// skeleton's joint names.
+Tracks trackFrames(const Skeleton& s, const std::vector<cv::Mat>& framesBgr, const cv::Mat& mask0,
+                   double fps, const TrackOptions& options = {});
+
+}  // namespace sketchanim

@@ -1,0 +1,615 @@
+// Stage 6: skeleton tracking (see track.h for the method in brief).
+//
+// Per frame:
+//  1. live points move by frame-to-frame flow (DIS dense flow in Best, pyramidal
+//     LK in Fast); points failing the forward-backward check are lost;
+//  2. each joint is placed by a Cauchy-IRLS local affine fit (frame-0 position ->
+//     current position) of the live points around it, regularised towards its
+//     previous affine; points far from their joint's fit are lost (they move
+//     with something else);
+//  3. a joint whose live weight fell below minVisibleFraction is hidden and is
+//     carried with its parent (rotation of the parent's fit, bone length kept);
+//     bone lengths may change only slowly;
+//  4. every rematchInterval frames all points are re-matched against frame 0 by
+//     LK starting at their current estimate (live points) or at the prediction
+//     from their bone's joints (lost points), with a forward-backward check back
+//     to frame 0: this removes drift and re-acquires points after an occlusion.
+#include "sketchanim/track.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+#include <stdexcept>
+
+#include "sketchanim/error.h"
+
+namespace sketchanim {
+
+TrackerMode trackerModeFromString(const std::string& name) {
+  if (name == "fast") return TrackerMode::Fast;
+  if (name == "best") return TrackerMode::Best;
+  throw InputError("--tracker: unknown tracker '" + name + "' (expected fast or best)");
+}
+
+const char* trackerModeName(TrackerMode mode) { return mode == TrackerMode::Fast ? "fast" : "best"; }
+
+namespace {
+
+using Vec2 = Eigen::Vector2d;
+using Mat2 = Eigen::Matrix2d;
+
+double segmentDistance(const Vec2& p, const Vec2& a, const Vec2& b, double* tOut) {
+  Vec2 ab = b - a;
+  double len2 = ab.squaredNorm();
+  double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  if (tOut) *tOut = t;
+  return (p - (a + t * ab)).norm();
+}
+
+cv::Vec2f sampleFlow(const cv::Mat& flow, float x, float y) {
+  // Bilinear sample of a CV_32FC2 field, clamped at the border.
+  x = std::clamp(x, 0.f, static_cast<float>(flow.cols - 1));
+  y = std::clamp(y, 0.f, static_cast<float>(flow.rows - 1));
+  int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  int x1 = std::min(x0 + 1, flow.cols - 1), y1 = std::min(y0 + 1, flow.rows - 1);
+  float fx = x - x0, fy = y - y0;
+  const cv::Vec2f a = flow.at<cv::Vec2f>(y0, x0), b = flow.at<cv::Vec2f>(y0, x1);
+  const cv::Vec2f c = flow.at<cv::Vec2f>(y1, x0), d = flow.at<cv::Vec2f>(y1, x1);
+  return (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + d * fx) * fy;
+}
+
+/// Rotation part of a 2x2 matrix (closest rotation, via the polar decomposition).
+Mat2 rotationPart(const Mat2& m) {
+  double a = m(0, 0) + m(1, 1), b = m(1, 0) - m(0, 1);
+  double n = std::hypot(a, b);
+  if (n < 1e-12) return Mat2::Identity();
+  Mat2 r;
+  r << a / n, -b / n, b / n, a / n;
+  return r;
+}
+
+}  // namespace
+
+struct SkeletonTracker::Impl {
+  TrackOptions opt;
+  Skeleton skel;
+  TreeOrder tree;
+  int J = 0;
+  double scale = 1;  // work = input * scale
+  cv::Size workSize;
+  cv::Size frameSize;  // input frame size
+  int frame = 0;
+  int maxPoints = 2000;
+  int rematchInterval = 1;
+
+  cv::Mat gray0, prevGray;
+  std::vector<cv::Mat> pyr0;  // LK pyramid of frame 0
+  cv::Ptr<cv::DISOpticalFlow> dis;
+
+  // Points (work pixels).
+  std::vector<cv::Point2f> p0, cur;
+  std::vector<unsigned char> alive;
+  std::vector<float> quality;  // flow reliability in (0, 1]
+  std::vector<int> bone;
+  std::vector<float> boneT;    // projection parameter along the bone, 0 at bones(b,0)
+  std::vector<float> texture;  // texture weight from frame 0
+  std::vector<int> homeJoint;  // nearest joint whose neighbourhood holds the point
+
+  // Joint neighbourhoods.
+  struct Nbr {
+    std::vector<int> idx;
+    std::vector<double> w;  // spatial x texture weight
+    double total = 0;
+  };
+  std::vector<Nbr> nbr;
+
+  // Joint state (work pixels): local affine q = A (p - J0) + b.
+  std::vector<Vec2> j0;
+  std::vector<Mat2> A;
+  std::vector<Vec2> b;
+  std::vector<Vec2> pos, prevPos;
+  std::vector<bool> vis;
+  std::vector<double> len0;  // frame-0 length of the bone to the parent
+
+  cv::Mat toWorkGray(const cv::Mat& bgr) const {
+    if (bgr.empty() || bgr.type() != CV_8UC3)
+      throw std::invalid_argument("SkeletonTracker: frame must be a non-empty CV_8UC3 image");
+    cv::Mat g;
+    cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+    if (scale != 1.0) cv::resize(g, g, workSize, 0, 0, cv::INTER_AREA);
+    return g;
+  }
+
+  void init(const Skeleton& s, const cv::Mat& frame0, const cv::Mat& mask0) {
+    std::string problem = skeletonProblem(s);
+    if (!problem.empty()) throw std::invalid_argument("SkeletonTracker: " + problem);
+    if (frame0.empty()) throw std::invalid_argument("SkeletonTracker: empty frame 0");
+    if (!mask0.empty() && (mask0.size() != frame0.size() || mask0.type() != CV_8UC1))
+      throw std::invalid_argument("SkeletonTracker: mask must be CV_8UC1 of the frame's size");
+    skel = s;
+    J = s.jointCount();
+    tree = bfsOrder(s, chooseRoot(s));
+    const bool best = opt.mode == TrackerMode::Best;
+    maxPoints = opt.maxPoints > 0 ? opt.maxPoints : (best ? 2000 : 800);
+    rematchInterval = opt.rematchInterval > 0 ? opt.rematchInterval : (best ? 1 : 4);
+
+    int side = std::max(frame0.cols, frame0.rows);
+    scale = (opt.workMaxSide > 0 && side > opt.workMaxSide) ? double(opt.workMaxSide) / side : 1.0;
+    workSize = scale == 1.0 ? frame0.size()
+                            : cv::Size(std::max(8, int(std::lround(frame0.cols * scale))),
+                                       std::max(8, int(std::lround(frame0.rows * scale))));
+    gray0 = toWorkGray(frame0);
+    prevGray = gray0;
+    cv::buildOpticalFlowPyramid(gray0, pyr0, cv::Size(15, 15), 3);
+    if (best) {
+      dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
+    }
+
+    j0.resize(J);
+    for (int j = 0; j < J; ++j) j0[j] = Vec2(s.joints(j, 0), s.joints(j, 1)) * scale;
+    A.assign(J, Mat2::Identity());
+    b = j0;
+    pos = j0;
+    prevPos = j0;
+    vis.assign(J, true);
+    len0.assign(J, 0.0);
+    for (int j = 0; j < J; ++j)
+      if (tree.parent[j] >= 0) len0[j] = (j0[j] - j0[tree.parent[j]]).norm();
+
+    samplePoints(mask0);
+  }
+
+  void samplePoints(const cv::Mat& mask0) {
+    const int B = skel.boneCount();
+    std::vector<double> boneLen(B);
+    for (int k = 0; k < B; ++k) boneLen[k] = (j0[skel.bones(k, 0)] - j0[skel.bones(k, 1)]).norm();
+    std::vector<double> sorted = boneLen;
+    std::sort(sorted.begin(), sorted.end());
+    double medianLen = sorted[sorted.size() / 2];
+    double diag = std::hypot(workSize.width, workSize.height);
+
+    // Neighbourhood radius per joint.
+    auto adj = adjacency(skel);
+    std::vector<double> radius(J);
+    for (int j = 0; j < J; ++j) {
+      if (opt.neighbourhoodRadius > 0) {
+        radius[j] = opt.neighbourhoodRadius * scale;
+        continue;
+      }
+      double shortest = 1e300;
+      for (auto [nb, bi] : adj[j]) shortest = std::min(shortest, boneLen[bi]);
+      radius[j] = std::clamp(0.45 * shortest, 6.0 * std::min(1.0, scale * 2), std::max(6.0, 0.05 * diag));
+    }
+    double band = opt.bandRadius > 0 ? opt.bandRadius * scale : std::max(4.0, 0.3 * medianLen);
+
+    cv::Mat mask;
+    if (!mask0.empty()) {
+      if (scale != 1.0) cv::resize(mask0, mask, workSize, 0, 0, cv::INTER_NEAREST);
+      else mask = mask0;
+    }
+
+    // Candidate pixels: inside the mask (or the band), assigned to the nearest
+    // bone, within the radius of one of that bone's joints.
+    struct Cand {
+      float x, y;
+      int bone;
+      float t;
+    };
+    std::vector<Cand> cands;
+    for (int y = 0; y < workSize.height; ++y) {
+      for (int x = 0; x < workSize.width; ++x) {
+        Vec2 p(x + 0.5, y + 0.5);
+        if (!mask.empty() && mask.at<unsigned char>(y, x) <= 127) continue;
+        int bestBone = -1;
+        double bestD = 1e300, bestT = 0;
+        for (int k = 0; k < B; ++k) {
+          double t;
+          double d = segmentDistance(p, j0[skel.bones(k, 0)], j0[skel.bones(k, 1)], &t);
+          if (d < bestD) bestD = d, bestBone = k, bestT = t;
+        }
+        if (mask.empty() && bestD > band) continue;
+        int a = skel.bones(bestBone, 0), c = skel.bones(bestBone, 1);
+        if ((p - j0[a]).norm() > radius[a] && (p - j0[c]).norm() > radius[c]) continue;
+        cands.push_back({float(p.x()), float(p.y()), bestBone, float(bestT)});
+      }
+    }
+    // Subsample on a regular grid to about maxPoints.
+    double spacing = std::max(1.0, std::sqrt(double(cands.size()) / std::max(1, maxPoints)));
+    cv::Mat eig;
+    cv::cornerMinEigenVal(gray0, eig, 5, 3);
+    for (const Cand& c : cands) {
+      int gx = int(std::floor((c.x - 0.5) / spacing)), gy = int(std::floor((c.y - 0.5) / spacing));
+      float cx = float((gx + 0.5) * spacing), cy = float((gy + 0.5) * spacing);
+      if (std::abs(c.x - 0.5f - cx) > 0.5f || std::abs(c.y - 0.5f - cy) > 0.5f) continue;
+      p0.emplace_back(c.x, c.y);
+      bone.push_back(c.bone);
+      boneT.push_back(c.t);
+    }
+    // Texture weight from the minimum eigenvalue of the structure tensor.
+    std::vector<float> e(p0.size());
+    for (size_t i = 0; i < p0.size(); ++i)
+      e[i] = eig.at<float>(std::min(workSize.height - 1, int(p0[i].y)), std::min(workSize.width - 1, int(p0[i].x)));
+    std::vector<float> es = e;
+    float ref = 1e-6f;
+    if (!es.empty()) {
+      std::nth_element(es.begin(), es.begin() + es.size() * 8 / 10, es.end());
+      ref = std::max(ref, es[es.size() * 8 / 10]);
+    }
+    texture.resize(p0.size());
+    for (size_t i = 0; i < p0.size(); ++i) texture[i] = 0.25f + 0.75f * std::min(1.f, e[i] / ref);
+
+    // Neighbourhoods: points of incident bones within the radius; at least
+    // the nearest kMin such points.
+    const size_t kMin = 10;
+    nbr.assign(J, {});
+    homeJoint.assign(p0.size(), -1);
+    std::vector<double> homeD(p0.size(), 1e300);
+    for (int j = 0; j < J; ++j) {
+      std::vector<std::pair<double, int>> byDist;
+      for (size_t i = 0; i < p0.size(); ++i) {
+        int k = bone[i];
+        if (skel.bones(k, 0) != j && skel.bones(k, 1) != j) continue;
+        byDist.emplace_back((Vec2(p0[i].x, p0[i].y) - j0[j]).norm(), int(i));
+      }
+      std::sort(byDist.begin(), byDist.end());
+      double sigma = 0.6 * radius[j];
+      for (size_t r = 0; r < byDist.size(); ++r) {
+        auto [d, i] = byDist[r];
+        if (d > radius[j] && r >= kMin) break;
+        double w = std::exp(-d * d / (2 * sigma * sigma)) * texture[i];
+        nbr[j].idx.push_back(i);
+        nbr[j].w.push_back(w);
+        nbr[j].total += w;
+        if (d < homeD[i]) homeD[i] = d, homeJoint[i] = j;
+      }
+    }
+    cur = p0;
+    alive.assign(p0.size(), 1);
+    quality.assign(p0.size(), 1.f);
+  }
+
+  /// Prediction of point i from its bone's joint transforms (blend along the bone).
+  Vec2 predict(int i) const {
+    int a = skel.bones(bone[i], 0), c = skel.bones(bone[i], 1);
+    Vec2 p(p0[i].x, p0[i].y);
+    Vec2 qa = A[a] * (p - j0[a]) + b[a];
+    Vec2 qc = A[c] * (p - j0[c]) + b[c];
+    double t = boneT[i];
+    return (1 - t) * qa + t * qc;
+  }
+
+  cv::Rect workRoi() const {
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (size_t i = 0; i < cur.size(); ++i) {
+      if (!alive[i]) continue;
+      x0 = std::min(x0, cur[i].x), y0 = std::min(y0, cur[i].y);
+      x1 = std::max(x1, cur[i].x), y1 = std::max(y1, cur[i].y);
+    }
+    for (int j = 0; j < J; ++j) {
+      x0 = std::min(x0, float(pos[j].x())), y0 = std::min(y0, float(pos[j].y()));
+      x1 = std::max(x1, float(pos[j].x())), y1 = std::max(y1, float(pos[j].y()));
+    }
+    float m = std::max(32.f, 0.25f * std::max(x1 - x0, y1 - y0));
+    int ix0 = std::max(0, int(x0 - m)), iy0 = std::max(0, int(y0 - m));
+    int ix1 = std::min(workSize.width, int(x1 + m) + 1), iy1 = std::min(workSize.height, int(y1 + m) + 1);
+    if (ix1 - ix0 < 32 || iy1 - iy0 < 32) return cv::Rect(0, 0, workSize.width, workSize.height);
+    return cv::Rect(ix0, iy0, ix1 - ix0, iy1 - iy0);
+  }
+
+  void propagate(const cv::Mat& gray) {
+    const float fbThr = float(opt.fbThreshold);
+    std::vector<int> ids;
+    for (size_t i = 0; i < cur.size(); ++i)
+      if (alive[i]) ids.push_back(int(i));
+    if (ids.empty()) return;
+    // Fast: pyramidal LK forward and backward on the live points. Best: DIS
+    // only (measured: taking LK's candidate where it has the lower
+    // forward-backward error gains 0.01 <delta>avg on synthetic cases but
+    // drags points along the edge of an occluder sliding over them).
+    std::vector<cv::Point2f> from, to, back;
+    const bool useLk = opt.mode == TrackerMode::Fast;
+    for (int i : ids) from.push_back(cur[i]);
+    std::vector<unsigned char> st1, st2;
+    std::vector<float> e1, e2;
+    cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    to = from;
+    if (useLk) {
+      cv::calcOpticalFlowPyrLK(prevGray, gray, from, to, st1, e1, cv::Size(15, 15), 3, crit);
+      back = from;
+      cv::calcOpticalFlowPyrLK(gray, prevGray, to, back, st2, e2, cv::Size(15, 15), 3, crit,
+                               cv::OPTFLOW_USE_INITIAL_FLOW);
+    }
+    std::vector<float> lkErr(ids.size(), 1e30f);
+    for (size_t k = 0; useLk && k < ids.size(); ++k) {
+      bool inside = to[k].x >= 0 && to[k].y >= 0 && to[k].x < workSize.width && to[k].y < workSize.height;
+      if (st1[k] && st2[k] && inside) lkErr[k] = std::hypot(back[k].x - from[k].x, back[k].y - from[k].y);
+    }
+    if (opt.mode == TrackerMode::Best) {
+      // DIS dense flow, forward and backward, on the region of the character.
+      cv::Rect roi = workRoi();
+      cv::Mat a = prevGray(roi).clone(), c = gray(roi).clone();
+      cv::Mat fwd, bwd;
+      dis->calc(a, c, fwd);
+      dis->calc(c, a, bwd);
+      const float ox = float(roi.x), oy = float(roi.y);
+      for (size_t k = 0; k < ids.size(); ++k) {
+        int i = ids[k];
+        float x = cur[i].x - ox, y = cur[i].y - oy;
+        cv::Vec2f f = sampleFlow(fwd, x, y);
+        float qx = x + f[0], qy = y + f[1];
+        cv::Vec2f g = sampleFlow(bwd, qx, qy);
+        float err = std::hypot(qx + g[0] - x, qy + g[1] - y);
+        bool inside = qx >= 0 && qy >= 0 && qx < roi.width && qy < roi.height;
+        if (inside && err < lkErr[k]) {
+          lkErr[k] = err;
+          to[k] = cv::Point2f(qx + ox, qy + oy);
+        }
+      }
+    }
+    for (size_t k = 0; k < ids.size(); ++k) {
+      int i = ids[k];
+      float err = lkErr[k];
+      if (!(err <= fbThr)) {
+        alive[i] = 0;
+        continue;
+      }
+      cur[i] = to[k];
+      quality[i] = 1.f / (1.f + (err / (0.5f * fbThr)) * (err / (0.5f * fbThr)));
+    }
+  }
+
+  /// Cauchy-IRLS affine fit of joint j's live points; returns the live weight fraction.
+  double fitJoint(int j) {
+    const Nbr& n = nbr[j];
+    std::vector<int> ids;
+    std::vector<double> w0;
+    double liveW = 0;
+    for (size_t k = 0; k < n.idx.size(); ++k) {
+      int i = n.idx[k];
+      if (!alive[i]) continue;
+      ids.push_back(i);
+      w0.push_back(n.w[k] * quality[i]);
+      liveW += n.w[k];
+    }
+    double frac = n.total > 0 ? liveW / n.total : 0.0;
+    if (ids.size() < 3) return 0.0;
+    const double c = 1.0;  // Cauchy scale, work pixels
+    Mat2 Ak = A[j];
+    Vec2 bk = b[j];
+    // Initial translation: weighted median-free mean displacement under the previous A.
+    {
+      Vec2 s = Vec2::Zero();
+      double sw = 0;
+      for (size_t k = 0; k < ids.size(); ++k) {
+        Vec2 d = Vec2(p0[ids[k]].x, p0[ids[k]].y) - j0[j];
+        s += w0[k] * (Vec2(cur[ids[k]].x, cur[ids[k]].y) - Ak * d);
+        sw += w0[k];
+      }
+      bk = s / sw;
+    }
+    std::vector<double> r(ids.size());
+    for (int it = 0; it < 6; ++it) {
+      Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+      Eigen::Matrix<double, 3, 2> R = Eigen::Matrix<double, 3, 2>::Zero();
+      double sd2 = 0, sw = 0;
+      for (size_t k = 0; k < ids.size(); ++k) {
+        int i = ids[k];
+        Vec2 d = Vec2(p0[i].x, p0[i].y) - j0[j];
+        Vec2 q(cur[i].x, cur[i].y);
+        double res = (Ak * d + bk - q).norm();
+        r[k] = res;
+        double w = w0[k] * (it == 0 ? 1.0 : 1.0 / (1.0 + (res / c) * (res / c)));
+        Eigen::Vector3d h(d.x(), d.y(), 1.0);
+        M += w * h * h.transpose();
+        R += w * h * q.transpose();
+        sd2 += w * d.squaredNorm();
+        sw += w;
+      }
+      if (sw <= 0) break;
+      double lambda = 0.05 * sd2 + 1e-6;
+      M(0, 0) += lambda;
+      M(1, 1) += lambda;
+      R.row(0) += lambda * A[j].col(0).transpose();
+      R.row(1) += lambda * A[j].col(1).transpose();
+      Eigen::Matrix<double, 3, 2> X = M.ldlt().solve(R);
+      // q = A d + b with A = X.topRows(2)^T, b = X.row(2)^T.
+      Ak = X.topRows(2).transpose();
+      bk = X.row(2).transpose();
+    }
+    // Guard against degenerate fits.
+    double det = Ak.determinant();
+    if (!std::isfinite(det) || det < 0.2 || det > 5.0 || !bk.allFinite()) {
+      Ak = A[j];
+    }
+    A[j] = Ak;
+    b[j] = bk;
+    // Drop points moving with something else (only in the fit of their home joint).
+    for (size_t k = 0; k < ids.size(); ++k) {
+      int i = ids[k];
+      if (homeJoint[i] != j) continue;
+      Vec2 d = Vec2(p0[i].x, p0[i].y) - j0[j];
+      double res = (Ak * d + bk - Vec2(cur[i].x, cur[i].y)).norm();
+      if (res > opt.outlierResidual + 0.1 * d.norm()) alive[i] = 0;
+    }
+    return frac;
+  }
+
+  void placeJoints(const std::vector<double>& frac, const std::vector<Mat2>& prevA) {
+    // A joint is placed by its own fit while a few of its points live
+    // (minFitFraction); it is reported visible above minVisibleFraction.
+    std::vector<bool> fitted(J);
+    for (int j = 0; j < J; ++j) fitted[j] = frac[j] >= std::min(opt.minFitFraction, opt.minVisibleFraction);
+    for (int j : tree.order) {
+      int p = tree.parent[j];
+      Vec2 q;
+      if (fitted[j]) {
+        q = b[j];
+      } else if (p < 0) {
+        // Hidden root: move with the visible children's mean displacement.
+        Vec2 s = Vec2::Zero();
+        int n = 0;
+        for (int k = 0; k < J; ++k)
+          if (tree.parent[k] == j && fitted[k]) s += b[k] - prevPos[k], ++n;
+        q = prevPos[j] + (n > 0 ? Vec2(s / n) : Vec2::Zero());
+      } else {
+        Mat2 rot = rotationPart(A[p] * prevA[p].inverse());
+        q = pos[p] + rot * (prevPos[j] - prevPos[p]);
+      }
+      if (p >= 0) {
+        // Bone length: slow change, bounded relative to frame 0.
+        Vec2 v = q - pos[p];
+        double L = v.norm();
+        double Lprev = (prevPos[j] - prevPos[p]).norm();
+        double lo = std::max(Lprev * (1 - opt.maxBoneStretchPerFrame), len0[j] / opt.maxBoneScale);
+        double hi = std::min(Lprev * (1 + opt.maxBoneStretchPerFrame), len0[j] * opt.maxBoneScale);
+        if (lo > hi) lo = hi = std::clamp(Lprev, len0[j] / opt.maxBoneScale, len0[j] * opt.maxBoneScale);
+        double Lc = std::clamp(L, lo, hi);
+        if (L > 1e-9) q = pos[p] + v * (Lc / L);
+        else q = pos[p] + (prevPos[j] - prevPos[p]);
+      }
+      pos[j] = q;
+      if (!fitted[j]) {
+        // Keep the hidden joint's transform consistent with where it is carried.
+        if (p >= 0) A[j] = rotationPart(A[p] * prevA[p].inverse()) * A[j];
+      }
+      b[j] = q;
+      vis[j] = frac[j] >= opt.minVisibleFraction;
+    }
+  }
+
+  void rematch(const cv::Mat& gray) {
+    std::vector<int> ids;
+    std::vector<cv::Point2f> from, to, back;
+    std::vector<float> limit;
+    for (size_t i = 0; i < cur.size(); ++i) {
+      Vec2 q = alive[i] ? Vec2(cur[i].x, cur[i].y) : predict(int(i));
+      if (!q.allFinite() || q.x() < 0 || q.y() < 0 || q.x() >= workSize.width || q.y() >= workSize.height) continue;
+      ids.push_back(int(i));
+      from.push_back(p0[i]);
+      to.emplace_back(float(q.x()), float(q.y()));
+      limit.push_back(float(alive[i] ? opt.rematchRadius : 2 * opt.rematchRadius));
+    }
+    if (ids.empty()) return;
+    std::vector<cv::Point2f> pred = to;
+    std::vector<unsigned char> st1, st2;
+    std::vector<float> e1, e2;
+    cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    std::vector<cv::Mat> pyr;
+    cv::buildOpticalFlowPyramid(gray, pyr, cv::Size(15, 15), 1);
+    cv::calcOpticalFlowPyrLK(pyr0, pyr, from, to, st1, e1, cv::Size(15, 15), 1, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    back = from;
+    cv::calcOpticalFlowPyrLK(pyr, pyr0, to, back, st2, e2, cv::Size(15, 15), 1, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    const float fbThr = float(opt.fbThreshold);
+    for (size_t k = 0; k < ids.size(); ++k) {
+      int i = ids[k];
+      if (!st1[k] || !st2[k]) continue;
+      float fb = std::hypot(back[k].x - from[k].x, back[k].y - from[k].y);
+      float moved = std::hypot(to[k].x - pred[k].x, to[k].y - pred[k].y);
+      // e1: mean absolute intensity difference of the matched 15x15 windows.
+      if (fb > fbThr || moved > limit[k] || e1[k] > 14.f) continue;
+      cur[i] = to[k];
+      if (!alive[i]) quality[i] = 0.5f;
+      alive[i] = 1;
+    }
+  }
+
+  TrackStep result() const {
+    TrackStep st;
+    st.positions.resize(J, 2);
+    st.visible = vis;
+    for (int j = 0; j < J; ++j) {
+      // Tracks stay inside the frame; a joint pushed out of it is hidden.
+      Vec2 q = pos[j] / scale;
+      Vec2 c(std::clamp(q.x(), 0.0, double(frameSize.width)), std::clamp(q.y(), 0.0, double(frameSize.height)));
+      if (c != q) st.visible[j] = false;
+      st.positions.row(j) = c.transpose();
+    }
+    st.livePoints = int(std::count(alive.begin(), alive.end(), 1));
+    return st;
+  }
+
+  TrackStep step(const cv::Mat& bgr) {
+    cv::Mat gray = toWorkGray(bgr);
+    if (gray.size() != workSize) throw std::invalid_argument("SkeletonTracker: frame size changed");
+    ++frame;
+    propagate(gray);
+    std::vector<Mat2> prevA = A;
+    std::vector<double> frac(J, 0.0);
+    prevPos = pos;
+    for (int j = 0; j < J; ++j) frac[j] = fitJoint(j);
+    placeJoints(frac, prevA);
+    if (rematchInterval > 0 && frame % rematchInterval == 0) {
+      rematch(gray);
+      // Refit with the re-matched points (visibility may come back).
+      std::vector<Mat2> prevA2 = prevA;
+      for (int j = 0; j < J; ++j) {
+        A[j] = prevA[j];
+        b[j] = prevPos[j];
+      }
+      for (int j = 0; j < J; ++j) frac[j] = fitJoint(j);
+      placeJoints(frac, prevA2);
+    }
+    prevGray = gray;
+    return result();
+  }
+};
+
+SkeletonTracker::SkeletonTracker(const Skeleton& s, const cv::Mat& frame0Bgr, const cv::Mat& mask0,
+                                 const TrackOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->opt = options;
+  impl_->init(s, frame0Bgr, mask0);
+  impl_->frameSize = frame0Bgr.size();
+}
+
+SkeletonTracker::~SkeletonTracker() = default;
+
+TrackStep SkeletonTracker::first() const {
+  TrackStep st;
+  st.positions = impl_->skel.joints;
+  st.visible.assign(impl_->J, true);
+  st.livePoints = int(impl_->p0.size());
+  return st;
+}
+
+TrackStep SkeletonTracker::step(const cv::Mat& frameBgr) {
+  if (frameBgr.size() != impl_->frameSize)
+    throw std::invalid_argument("SkeletonTracker: frame size differs from frame 0");
+  return impl_->step(frameBgr);
+}
+
+int SkeletonTracker::frameIndex() const { return impl_->frame; }
+
+Eigen::MatrixX2d SkeletonTracker::samplePoints() const {
+  Eigen::MatrixX2d P(impl_->p0.size(), 2);
+  for (size_t i = 0; i < impl_->p0.size(); ++i)
+    P.row(i) << impl_->p0[i].x / impl_->scale, impl_->p0[i].y / impl_->scale;
+  return P;
+}
+
+Tracks trackFrames(const Skeleton& s, const std::vector<cv::Mat>& framesBgr, const cv::Mat& mask0, double fps,
+                   const TrackOptions& options) {
+  if (framesBgr.empty()) throw std::invalid_argument("trackFrames: no frames");
+  Tracks t;
+  t.width = framesBgr[0].cols;
+  t.height = framesBgr[0].rows;
+  t.fps = fps;
+  t.joints = s.names;
+  SkeletonTracker tracker(s, framesBgr[0], mask0, options);
+  TrackStep st = tracker.first();
+  t.positions.push_back(st.positions);
+  t.visible.push_back(st.visible);
+  for (size_t f = 1; f < framesBgr.size(); ++f) {
+    st = tracker.step(framesBgr[f]);
+    t.positions.push_back(st.positions);
+    t.visible.push_back(st.visible);
+  }
+  return t;
+}
+
+}  // namespace sketchanim

@@ -1,0 +1,333 @@
+// Tests for stage 6 (skeleton tracking). Every clip is made here in memory:
+// textured layers (smoothed noise) moved by known rigid motions and
+// composited back to front, so the true joint positions are known exactly.
+#include "sketchanim/track.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "sketchanim/skeleton.h"
+#include "sketchanim/tracks.h"
+#include "test_util.h"
+
+namespace sketchanim {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A smooth random colour texture (deterministic for a seed).
+cv::Mat texture(cv::Size size, int seed, double blur = 2.0) {
+  cv::RNG rng(seed);
+  cv::Mat t(size, CV_8UC3);
+  rng.fill(t, cv::RNG::UNIFORM, cv::Scalar::all(20), cv::Scalar::all(235));
+  cv::GaussianBlur(t, t, cv::Size(0, 0), blur);
+  cv::normalize(t, t, 20, 235, cv::NORM_MINMAX);
+  return t;
+}
+
+/// A layer: colour and coverage in frame-0 coordinates, moved by a 2x3 affine.
+struct Layer {
+  cv::Mat colour;  // CV_8UC3
+  cv::Mat mask;    // CV_8UC1 255 inside
+};
+
+/// Composites layers (moved by their affines, frame 0 -> frame f) over bg.
+cv::Mat composite(const cv::Mat& bg, const std::vector<Layer>& layers, const std::vector<cv::Mat>& affines) {
+  cv::Mat out = bg.clone();
+  for (size_t k = 0; k < layers.size(); ++k) {
+    cv::Mat c, m;
+    cv::warpAffine(layers[k].colour, c, affines[k], bg.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    cv::warpAffine(layers[k].mask, m, affines[k], bg.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    for (int y = 0; y < out.rows; ++y)
+      for (int x = 0; x < out.cols; ++x) {
+        float a = m.at<unsigned char>(y, x) / 255.f;
+        if (a <= 0) continue;
+        cv::Vec3b& o = out.at<cv::Vec3b>(y, x);
+        const cv::Vec3b& s = c.at<cv::Vec3b>(y, x);
+        for (int ch = 0; ch < 3; ++ch) o[ch] = cv::saturate_cast<unsigned char>(o[ch] * (1 - a) + s[ch] * a);
+      }
+  }
+  return out;
+}
+
+cv::Mat rigid(double angleRad, cv::Point2d centre, cv::Point2d shift) {
+  // Rotation by angle about centre, then translation by shift.
+  double c = std::cos(angleRad), s = std::sin(angleRad);
+  cv::Mat m = (cv::Mat_<double>(2, 3) << c, -s, centre.x - c * centre.x + s * centre.y + shift.x, s, c,
+               centre.y - s * centre.x - c * centre.y + shift.y);
+  return m;
+}
+
+Eigen::Vector2d apply(const cv::Mat& m, Eigen::Vector2d p) {
+  return {m.at<double>(0, 0) * p.x() + m.at<double>(0, 1) * p.y() + m.at<double>(0, 2),
+          m.at<double>(1, 0) * p.x() + m.at<double>(1, 1) * p.y() + m.at<double>(1, 2)};
+}
+
+Skeleton makeSkeleton(const std::vector<Eigen::Vector2d>& joints, const std::vector<std::pair<int, int>>& bones,
+                      int w, int h) {
+  Skeleton s;
+  s.joints.resize(joints.size(), 2);
+  for (size_t j = 0; j < joints.size(); ++j) {
+    s.joints.row(j) = joints[j].transpose();
+    s.names.push_back("j" + std::to_string(j));
+  }
+  s.bones.resize(bones.size(), 2);
+  for (size_t k = 0; k < bones.size(); ++k) s.bones.row(k) << bones[k].first, bones[k].second;
+  s.imageWidth = w;
+  s.imageHeight = h;
+  s.depth.assign(joints.size(), std::nullopt);
+  return s;
+}
+
+/// A textured body (rectangle) and arm (rectangle from the shoulder to the
+/// hand). Skeleton: 0 pelvis, 1 neck (shoulder), 2 hand; bones (0,1), (1,2).
+struct Character {
+  cv::Size size{160, 160};
+  cv::Mat bg;
+  Layer body, arm;
+  Skeleton skel;
+  cv::Mat mask0;
+};
+
+Character makeCharacter() {
+  Character c;
+  c.bg = cv::Mat(c.size, CV_8UC3, cv::Scalar(235, 235, 235));
+  Eigen::Vector2d pelvis(60, 110), neck(60, 50), hand(110, 50);
+  c.skel = makeSkeleton({pelvis, neck, hand}, {{0, 1}, {1, 2}}, c.size.width, c.size.height);
+  c.body.colour = texture(c.size, 7);
+  c.body.mask = cv::Mat::zeros(c.size, CV_8UC1);
+  cv::rectangle(c.body.mask, cv::Rect(45, 40, 30, 80), 255, cv::FILLED);
+  c.arm.colour = texture(c.size, 11);
+  c.arm.mask = cv::Mat::zeros(c.size, CV_8UC1);
+  cv::rectangle(c.arm.mask, cv::Rect(62, 43, 56, 14), 255, cv::FILLED);
+  cv::bitwise_or(c.body.mask, c.arm.mask, c.mask0);
+  return c;
+}
+
+double maxError(const Tracks& t, const std::vector<Eigen::MatrixX2d>& truth, int joint) {
+  double e = 0;
+  for (int f = 0; f < t.frameCount(); ++f)
+    e = std::max(e, (t.positions[f].row(joint) - truth[f].row(joint)).norm());
+  return e;
+}
+
+class TrackModes : public ::testing::TestWithParam<TrackerMode> {};
+
+TEST_P(TrackModes, StillVideoStaysStillAndVisible) {
+  Character c = makeCharacter();
+  cv::Mat f0 = composite(c.bg, {c.body, c.arm}, {rigid(0, {}, {}), rigid(0, {}, {})});
+  std::vector<cv::Mat> frames(8, f0);
+  TrackOptions o;
+  o.mode = GetParam();
+  Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
+  ASSERT_EQ(t.frameCount(), 8);
+  for (int f = 0; f < 8; ++f)
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_LT((t.positions[f].row(j) - c.skel.joints.row(j)).norm(), 0.5) << "frame " << f << " joint " << j;
+      EXPECT_TRUE(t.visible[f][j]) << "frame " << f << " joint " << j;
+    }
+}
+
+TEST_P(TrackModes, ConstantVelocityTranslation) {
+  Character c = makeCharacter();
+  const cv::Point2d v(1.5, 0.75);  // pixels per frame
+  std::vector<cv::Mat> frames;
+  std::vector<Eigen::MatrixX2d> truth;
+  for (int f = 0; f < 20; ++f) {
+    cv::Mat m = rigid(0, {}, {v.x * f, v.y * f});
+    frames.push_back(composite(c.bg, {c.body, c.arm}, {m, m}));
+    Eigen::MatrixX2d p = c.skel.joints;
+    p.col(0).array() += v.x * f;
+    p.col(1).array() += v.y * f;
+    truth.push_back(p);
+  }
+  TrackOptions o;
+  o.mode = GetParam();
+  Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
+  for (int j = 0; j < 3; ++j) EXPECT_LT(maxError(t, truth, j), 1.0) << "joint " << j;
+  for (int f = 0; f < t.frameCount(); ++f)
+    for (int j = 0; j < 3; ++j) EXPECT_TRUE(t.visible[f][j]);
+}
+
+TEST_P(TrackModes, RotatingLimb) {
+  // The arm turns about the neck by up to 50 degrees; the body stays.
+  Character c = makeCharacter();
+  const cv::Point2d neck(60, 50);
+  std::vector<cv::Mat> frames;
+  std::vector<Eigen::MatrixX2d> truth;
+  for (int f = 0; f < 25; ++f) {
+    double angle = -50.0 * M_PI / 180.0 * f / 24.0;  // negative: hand goes up on screen
+    cv::Mat still = rigid(0, {}, {}), turn = rigid(angle, neck, {});
+    frames.push_back(composite(c.bg, {c.body, c.arm}, {still, turn}));
+    Eigen::MatrixX2d p = c.skel.joints;
+    p.row(2) = apply(turn, c.skel.joints.row(2).transpose()).transpose();
+    truth.push_back(p);
+  }
+  TrackOptions o;
+  o.mode = GetParam();
+  Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
+  EXPECT_LT(maxError(t, truth, 0), 1.5);
+  EXPECT_LT(maxError(t, truth, 1), 2.5);
+  EXPECT_LT(maxError(t, truth, 2), 4.0);
+}
+
+TEST_P(TrackModes, OccluderHidesAndReacquires) {
+  // A textured block slides over the hand from the right, rests on it, and leaves.
+  Character c = makeCharacter();
+  Layer occ;
+  occ.colour = texture(c.size, 23, 1.5);
+  occ.mask = cv::Mat::zeros(c.size, CV_8UC1);
+  cv::rectangle(occ.mask, cv::Rect(120, 20, 36, 60), 255, cv::FILLED);  // x 120..156 at rest
+  // Offsets: start right of the hand (far), come over it (covering x 92..128), go back.
+  std::vector<double> shift;
+  for (int f = 0; f < 8; ++f) shift.push_back(30.0);                       // off: x 150..186
+  for (int f = 0; f < 8; ++f) shift.push_back(30.0 - 58.0 * (f + 1) / 8);  // moving in
+  for (int f = 0; f < 8; ++f) shift.push_back(-28.0);                     // covering the hand
+  for (int f = 0; f < 8; ++f) shift.push_back(-28.0 + 58.0 * (f + 1) / 8);
+  for (int f = 0; f < 8; ++f) shift.push_back(30.0);
+  std::vector<cv::Mat> frames;
+  cv::Mat still = rigid(0, {}, {});
+  for (double s : shift) frames.push_back(composite(c.bg, {c.body, c.arm, occ}, {still, still, rigid(0, {}, {s, 0})}));
+  TrackOptions o;
+  o.mode = GetParam();
+  Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
+  // Covered: the block spans x 92..128, the hand is at x 110.
+  for (int f = 17; f < 24; ++f) EXPECT_FALSE(t.visible[f][2]) << "frame " << f;
+  for (int f = 0; f < 8; ++f) EXPECT_TRUE(t.visible[f][2]) << "frame " << f;
+  for (int f = 36; f < 40; ++f) EXPECT_TRUE(t.visible[f][2]) << "frame " << f;
+  // The body joints never get covered.
+  for (int f = 0; f < 40; ++f) EXPECT_TRUE(t.visible[f][0]);
+  // Carried and re-acquired in place (nothing moved but the block).
+  for (int f = 0; f < 40; ++f)
+    EXPECT_LT((t.positions[f].row(2) - c.skel.joints.row(2)).norm(), 2.0) << "frame " << f;
+}
+
+TEST_P(TrackModes, FrameZeroIsInputAndDeterministic) {
+  Character c = makeCharacter();
+  Skeleton s = c.skel;
+  s.joints(2, 0) = 110.37;  // not on a pixel centre
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < 10; ++f) {
+    cv::Mat m = rigid(0.01 * f, {60, 80}, {double(f), -0.5 * f});
+    frames.push_back(composite(c.bg, {c.body, c.arm}, {m, m}));
+  }
+  TrackOptions o;
+  o.mode = GetParam();
+  Tracks a = trackFrames(s, frames, c.mask0, 10, o);
+  Tracks b = trackFrames(s, frames, c.mask0, 10, o);
+  EXPECT_TRUE(a.positions[0] == s.joints);
+  for (int f = 0; f < a.frameCount(); ++f) {
+    EXPECT_TRUE(a.positions[f] == b.positions[f]) << "frame " << f;
+    EXPECT_EQ(a.visible[f], b.visible[f]);
+  }
+  // Without a mask (band around the bones) it still follows the motion.
+  Tracks n = trackFrames(s, frames, cv::Mat(), 10, o);
+  EXPECT_TRUE(n.positions[0] == s.joints);
+  EXPECT_LT((n.positions[9].row(0) - a.positions[9].row(0)).norm(), 3.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, TrackModes, ::testing::Values(TrackerMode::Best, TrackerMode::Fast),
+                         [](const auto& info) { return std::string(trackerModeName(info.param)); });
+
+TEST(TrackApi, RejectsBadInput) {
+  Character c = makeCharacter();
+  cv::Mat f0 = composite(c.bg, {c.body, c.arm}, {rigid(0, {}, {}), rigid(0, {}, {})});
+  EXPECT_THROW(SkeletonTracker(c.skel, cv::Mat(), cv::Mat()), std::invalid_argument);
+  EXPECT_THROW(SkeletonTracker(c.skel, f0, cv::Mat::zeros(10, 10, CV_8UC1)), std::invalid_argument);
+  SkeletonTracker t(c.skel, f0, c.mask0);
+  cv::Mat small(20, 20, CV_8UC3, cv::Scalar::all(0));
+  EXPECT_THROW(t.step(small), std::invalid_argument);
+  EXPECT_EQ(trackerModeFromString("fast"), TrackerMode::Fast);
+  EXPECT_EQ(trackerModeFromString("best"), TrackerMode::Best);
+  EXPECT_ANY_THROW(trackerModeFromString("slow"));
+}
+
+// ---- CLI ----
+
+std::string skeletonJson(const Skeleton& s) { return skeletonToJson(s); }
+
+void writeClip(const fs::path& dir, const std::vector<cv::Mat>& frames) {
+  fs::create_directories(dir);
+  for (size_t f = 0; f < frames.size(); ++f) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%03zu.png", f);
+    cv::imwrite((dir / name).string(), frames[f]);
+  }
+}
+
+TEST(TrackCli, TracksAClipAndRefusesBadInput) {
+  fs::path dir = testing::freshTempDir();
+  Character c = makeCharacter();
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < 6; ++f) {
+    cv::Mat m = rigid(0, {}, {double(f), 0});
+    frames.push_back(composite(c.bg, {c.body, c.arm}, {m, m}));
+  }
+  writeClip(dir / "clip", frames);
+  testing::writeFile(dir / "k.json", skeletonJson(c.skel));
+  cv::imwrite((dir / "mask.png").string(), c.mask0);
+
+  for (std::string mode : {"best", "fast"}) {
+    fs::path out = dir / ("tracks_" + mode + ".json");
+    auto r = testing::runCli({"track", "--video", (dir / "clip").string(), "--skeleton", (dir / "k.json").string(),
+                              "--out", out.string(), "--tracker", mode, "--mask", (dir / "mask.png").string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    Tracks t = readTracks(out.string());
+    ASSERT_EQ(t.frameCount(), 6);
+    EXPECT_EQ(t.width, 160);
+    EXPECT_TRUE(t.positions[0] == c.skel.joints);
+    EXPECT_NEAR(t.positions[5](0, 0), c.skel.joints(0, 0) + 5, 1.0);
+  }
+  // No mask: band around the bones.
+  {
+    auto r = testing::runCli({"track", "--video", (dir / "clip").string(), "--skeleton", (dir / "k.json").string(),
+                              "--out", (dir / "t.json").string()});
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+  }
+  // A joint outside the frame: exit 1, naming the skeleton file and the joint.
+  Skeleton bad = c.skel;
+  bad.joints(2, 0) = 500;
+  testing::writeFile(dir / "bad.json", skeletonJson(bad));
+  {
+    auto r = testing::runCli({"track", "--video", (dir / "clip").string(), "--skeleton", (dir / "bad.json").string(),
+                              "--out", (dir / "t2.json").string()});
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("j2"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "t2.json"));
+  }
+  // Output equal to an input: refused.
+  {
+    auto r = testing::runCli({"track", "--video", (dir / "clip").string(), "--skeleton", (dir / "k.json").string(),
+                              "--out", (dir / "k.json").string()});
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_EQ(testing::readFile(dir / "k.json"), skeletonJson(c.skel));
+  }
+  // Unknown tracker: usage error or bad input, never success.
+  {
+    auto r = testing::runCli({"track", "--video", (dir / "clip").string(), "--skeleton", (dir / "k.json").string(),
+                              "--out", (dir / "t3.json").string(), "--tracker", "slow"});
+    EXPECT_NE(r.exitCode, 0);
+  }
+  // Missing video: exit 1.
+  {
+    auto r = testing::runCli({"track", "--video", (dir / "nope.mp4").string(), "--skeleton",
+                              (dir / "k.json").string(), "--out", (dir / "t4.json").string()});
+    EXPECT_EQ(r.exitCode, 1);
+  }
+  // A mask of the wrong size: exit 1.
+  {
+    cv::imwrite((dir / "small.png").string(), cv::Mat::zeros(10, 10, CV_8UC1));
+    auto r = testing::runCli({"track", "--video", (dir / "clip").string(), "--skeleton", (dir / "k.json").string(),
+                              "--out", (dir / "t5.json").string(), "--mask", (dir / "small.png").string()});
+    EXPECT_EQ(r.exitCode, 1);
+  }
+}
+
+}  // namespace
+}  // namespace sketchanim
