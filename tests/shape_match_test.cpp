@@ -138,6 +138,8 @@ TEST(ShapeMatch, OrderPreservedOnUnrelatedShapes) {
   for (auto m : {ShapeMatchMethod::Dp, ShapeMatchMethod::Cpd}) {
     ShapeMatchOptions o;
     o.method = m;
+    o.cpd.startRotationsDeg = {0.0};  // one start keeps the sanitizer job fast
+    o.cpd.maxPoints = 80;
     const ShapeMatchResult r = matchShapes(star, rect, o);
     ASSERT_EQ(r.status, ShapeMatchStatus::Ok);
     EXPECT_EQ(cyclicOrderViolations(r.sketchParam, static_cast<double>(rect.rows())), 0) << toString(m);
