@@ -46,6 +46,10 @@ int runDemo(const DemoArgs& a, Context& ctx) {
   so.fps = 16;
   so.sketchSide = 512;
   so.transparentSketch = false;
+  // A plain gradient backdrop: frame segmentation on cluttered backgrounds is
+  // still the weak stage (see the quality benchmark), and the demo should show
+  // the method, not that weakness.
+  so.background = 1;
   SynthCase c = makeSynthCase(so);
 
   // The inputs, so a user can rerun them through `animate`.
