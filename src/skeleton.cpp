@@ -10,19 +10,11 @@
 
 #include "sketchanim/error.h"
 #include "sketchanim/fs_util.h"
+#include "json_input.h"
 
 namespace sketchanim {
 using nlohmann::json;
 
-namespace {
-// nlohmann's message without its "[json.exception.parse_error.101] " prefix.
-std::string jsonErrorText(const json::exception& e) {
-  std::string m = e.what();
-  if (auto close = m.find("] "); m.rfind("[json.exception.", 0) == 0 && close != std::string::npos)
-    m = m.substr(close + 2);
-  return m;
-}
-}  // namespace
 
 namespace {
 
@@ -212,17 +204,7 @@ Skeleton skeletonFromJson(const json& doc) {
 }  // namespace
 
 Skeleton parseSkeletonJson(const std::string& text, const std::string& source) {
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::exception& e) {
-    throw inputError(source, "not valid JSON (" + jsonErrorText(e) + ")");
-  }
-  try {
-    return skeletonFromJson(doc);
-  } catch (const InputError& e) {
-    throw inputError(source, e.what());
-  }
+  return detail::parseJsonInput(text, source, skeletonFromJson);
 }
 
 Skeleton readSkeleton(const std::string& path) {

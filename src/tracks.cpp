@@ -6,19 +6,11 @@
 
 #include "sketchanim/error.h"
 #include "sketchanim/fs_util.h"
+#include "json_input.h"
 
 namespace sketchanim {
 using nlohmann::json;
 
-namespace {
-// nlohmann's message without its "[json.exception.parse_error.101] " prefix.
-std::string jsonErrorText(const json::exception& e) {
-  std::string m = e.what();
-  if (auto close = m.find("] "); m.rfind("[json.exception.", 0) == 0 && close != std::string::npos)
-    m = m.substr(close + 2);
-  return m;
-}
-}  // namespace
 
 std::string tracksProblem(const Tracks& t) {
   if (t.width <= 0 || t.height <= 0) return "video width and height must be positive";
@@ -111,17 +103,7 @@ Tracks tracksFromJson(const json& doc) {
 }  // namespace
 
 Tracks parseTracksJson(const std::string& text, const std::string& source) {
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::exception& e) {
-    throw inputError(source, "not valid JSON (" + jsonErrorText(e) + ")");
-  }
-  try {
-    return tracksFromJson(doc);
-  } catch (const InputError& e) {
-    throw inputError(source, e.what());
-  }
+  return detail::parseJsonInput(text, source, tracksFromJson);
 }
 
 Tracks readTracks(const std::string& path) { return parseTracksJson(readTextFile(path), path); }
