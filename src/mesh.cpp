@@ -3,6 +3,8 @@
 // this translation unit only.
 #include "sketchanim/mesh.h"
 
+#include "sketchanim/contour.h"
+
 #include <CGAL/Constrained_Delaunay_triangulation_2.h>
 #include <CGAL/Delaunay_mesh_face_base_2.h>
 #include <CGAL/Delaunay_mesh_size_criteria_2.h>
@@ -222,16 +224,6 @@ double angleAt(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::
 
 }  // namespace
 
-double polygonSignedArea(const Eigen::MatrixX2d& p) {
-  double s = 0;
-  Eigen::Index n = p.rows();
-  for (Eigen::Index i = 0; i < n; ++i) {
-    Eigen::Index j = (i + 1) % n;
-    s += p(i, 0) * p(j, 1) - p(j, 0) * p(i, 1);
-  }
-  return 0.5 * s;
-}
-
 Eigen::VectorXd triangleMinAngles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F) {
   Eigen::VectorXd out(F.rows());
   const double toDeg = 180.0 / M_PI;
@@ -255,7 +247,7 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
   if (!boundary.allFinite()) return fail("boundary has non-finite coordinates");
   if (skeleton.joints.size() > 0 && !skeleton.joints.allFinite())
     return fail("skeleton has non-finite joint coordinates");
-  double area = polygonSignedArea(boundary);
+  double area = signedArea(boundary);
   if (!(area > 0)) return fail("boundary area is not positive (wrong orientation or degenerate)");
   const int nj = skeleton.jointCount();
   for (int b = 0; b < skeleton.boneCount(); ++b)

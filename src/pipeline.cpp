@@ -10,6 +10,7 @@
 #include "sketchanim/depth.h"
 #include "sketchanim/error.h"
 #include "sketchanim/lbs.h"
+#include "sketchanim/metrics.h"
 #include "sketchanim/render.h"
 #include "sketchanim/segment.h"
 
@@ -47,11 +48,6 @@ class StageTimer {
   Clock::time_point start_ = Clock::now();
   bool done_ = false;
 };
-
-double signedTriangleArea(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, int f) {
-  Eigen::Vector2d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
-  return 0.5 * ((b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y()));
-}
 
 double boneAngle(const Eigen::MatrixX2d& J, int a, int b) {
   Eigen::Vector2d d = J.row(b) - J.row(a);
@@ -271,8 +267,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     StageTimer t(r.timings, "skin");
     Eigen::MatrixX2d V;
     const int nf = static_cast<int>(r.mesh.F.rows());
-    std::vector<double> restArea(nf);
-    for (int f = 0; f < nf; ++f) restArea[f] = signedTriangleArea(r.mesh.V, r.mesh.F, f);
+    const Eigen::VectorXd restArea = triangleSignedAreas(r.mesh.V, r.mesh.F);
     double angleSum = 0;
     long angleCount = 0;
     r.flippedTriangles.assign(r.outputFrames, 0);
@@ -280,8 +275,9 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
       deformFrame(k, V);
       lo = lo.cwiseMin(V.colwise().minCoeff().transpose());
       hi = hi.cwiseMax(V.colwise().maxCoeff().transpose());
+      const Eigen::VectorXd area = triangleSignedAreas(V, r.mesh.F);
       for (int f = 0; f < nf; ++f) {
-        double a = signedTriangleArea(V, r.mesh.F, f);
+        double a = area(f);
         if ((a > 0) != (restArea[f] > 0)) ++r.flippedTriangles[k];
         if (restArea[f] != 0) r.maxTriangleAreaRatio = std::max(r.maxTriangleAreaRatio, std::abs(a / restArea[f]));
       }

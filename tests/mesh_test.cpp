@@ -2,6 +2,7 @@
 // (area), joints as exact vertices, quality, topology (Euler characteristic of
 // a disk), boundary loop, determinism; joints near or outside the boundary.
 #include "sketchanim/mesh.h"
+#include "sketchanim/contour.h"
 
 #include <gtest/gtest.h>
 
@@ -66,7 +67,7 @@ void expectGoodMesh(const MeshResult& r, const Eigen::MatrixX2d& boundary, const
     area += sa;
     EXPECT_TRUE(insidePolygon(boundary, (a + b + c) / 3)) << "triangle " << f;
   }
-  double polyArea = polygonSignedArea(boundary);
+  double polyArea = signedArea(boundary);
   EXPECT_NEAR(area, polyArea, 1e-6 * polyArea);
   EXPECT_NEAR(r.area, area, 1e-9 * polyArea);
   // Joints are vertices, exactly.
@@ -94,7 +95,7 @@ void expectGoodMesh(const MeshResult& r, const Eigen::MatrixX2d& boundary, const
   EXPECT_EQ(m.boundaryLoop.size(), boundaryEdges);
   Eigen::MatrixX2d loop(m.boundaryLoop.size(), 2);
   for (Eigen::Index i = 0; i < loop.rows(); ++i) loop.row(i) = m.V.row(m.boundaryLoop(i));
-  EXPECT_NEAR(polygonSignedArea(loop), polyArea, 1e-6 * polyArea);
+  EXPECT_NEAR(signedArea(loop), polyArea, 1e-6 * polyArea);
   // Quality.
   EXPECT_GT(r.minAngleDeg, minAngle);
   EXPECT_NEAR(r.minAngleDeg, triangleMinAngles(m.V, m.F).minCoeff(), 1e-12);

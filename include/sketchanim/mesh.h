@@ -87,8 +87,6 @@ struct MeshResult {
 MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
                      const MeshOptions& options = {});
 
-/// Signed area of a polygon (#P by 2, closed implicitly), shoelace formula.
-double polygonSignedArea(const Eigen::MatrixX2d& polygon);
 
 /// Smallest interior angle (degrees) of each triangle, #F entries.
 Eigen::VectorXd triangleMinAngles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F);
