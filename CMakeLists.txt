@@ -13,6 +13,7 @@ string(COMPARE EQUAL "${CMAKE_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}" SKETCHANIM_TO
 option(SKETCHANIM_TESTS "Build the tests" ${SKETCHANIM_TOP})
 option(SKETCHANIM_BENCH "Build the benchmarks" ${SKETCHANIM_TOP})
 option(SKETCHANIM_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+option(SKETCHANIM_FUZZ "libFuzzer targets in fuzz/ (needs clang)" OFF)
 
 # GCC 12 reports a false -Wrestrict for "literal" + std::string (GCC bug 105651).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -21,6 +22,15 @@ endif()
 
 if(SKETCHANIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(SKETCHANIM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SKETCHANIM_FUZZ needs clang: CC=clang CXX=clang++ cmake ...")
+  endif()
+  # Everything is instrumented for coverage feedback; the fuzz targets add the driver.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -53,6 +63,9 @@ if(HTTPLIB_FOUND)
 endif()
 set_target_properties(sketchanim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
+if(SKETCHANIM_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 if(SKETCHANIM_TESTS)
   enable_testing()
   add_subdirectory(tests)

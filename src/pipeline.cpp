@@ -3,6 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <functional>
+#include <future>
+#include <mutex>
+#include <thread>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -67,6 +74,69 @@ std::vector<cv::Mat> sampleFrames(FrameSource& video, int count) {
   return out;
 }
 
+// Renders the odd frames 1, 3, 5, ... of a sequence on its own thread, at most
+// two frames ahead of the consumer, which takes them in order with take().
+// An exception thrown while rendering is rethrown by take(); destroying the
+// worker stops and joins the thread.
+class OddFrameWorker {
+ public:
+  using RenderFn = std::function<cv::Mat(MeshRenderer&, Eigen::MatrixX2d&, int)>;
+  OddFrameWorker() = default;
+  OddFrameWorker(const OddFrameWorker&) = delete;
+  OddFrameWorker& operator=(const OddFrameWorker&) = delete;
+  ~OddFrameWorker() {
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  void start(int frames, RenderFn fn) {
+    thread_ = std::thread([this, frames, fn = std::move(fn)] {
+      MeshRenderer renderer;
+      Eigen::MatrixX2d V;
+      for (int k = 1; k < frames; k += 2) {
+        {
+          std::unique_lock<std::mutex> lock(m_);
+          cv_.wait(lock, [&] { return stop_ || ready_.size() < 2; });
+          if (stop_) return;
+        }
+        cv::Mat frame;
+        try {
+          frame = fn(renderer, V, k);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(m_);
+          error_ = std::current_exception();
+          cv_.notify_all();
+          return;
+        }
+        std::lock_guard<std::mutex> lock(m_);
+        ready_.emplace_back(k, std::move(frame));
+        cv_.notify_all();
+      }
+    });
+  }
+  bool running() const { return thread_.joinable(); }
+  cv::Mat take(int k) {
+    std::unique_lock<std::mutex> lock(m_);
+    cv_.wait(lock, [&] { return error_ || (!ready_.empty() && ready_.front().first == k); });
+    if (error_) std::rethrow_exception(error_);
+    cv::Mat frame = std::move(ready_.front().second);
+    ready_.pop_front();
+    cv_.notify_all();
+    return frame;
+  }
+
+ private:
+  std::thread thread_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::deque<std::pair<int, cv::Mat>> ready_;
+  std::exception_ptr error_;
+  bool stop_ = false;
+};
+
 // Joint positions at fractional video frame t (linear between neighbours).
 Eigen::MatrixX2d poseAt(const std::vector<Eigen::MatrixX2d>& poses, double t) {
   int last = static_cast<int>(poses.size()) - 1;
@@ -84,6 +154,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
   auto progress = [&](const std::string& stage, double f) {
     if (progressFn) progressFn(stage, f);
   };
+  const auto runStart = Clock::now();
   PipelineResult r;
   if (input.sketch.empty() || input.sketch.type() != CV_8UC4) throw PipelineInputError(Src::Sketch, "the sketch is empty");
   if (std::string p = skeletonProblem(input.videoSkeleton); !p.empty()) throw PipelineInputError(Src::Skeleton, p);
@@ -94,29 +165,40 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
   if (std::string p = jointOutsideImage(input.videoSkeleton, frame0.cols, frame0.rows); !p.empty())
     throw PipelineInputError(Src::Skeleton, p + " of the video frame");
 
-  // 1. Sketch segmentation and boundary.
-  {
-    StageTimer t(r.timings, "segment_sketch");
-    progress("segment sketch", 0);
+  // 1. Sketch segmentation and boundary (on a second thread while the frame is segmented).
+  struct SketchSide {
+    cv::Mat mask;
+    std::string method;
+    Eigen::MatrixX2d boundary;
+    std::vector<std::string> warnings;
+    double ms = 0;
+  };
+  auto segmentSketchSide = [&input]() {
+    auto start = Clock::now();
+    SketchSide out;
     if (!input.sketchMask.empty()) {
-      r.sketchMask = input.sketchMask > 127;
-      r.sketchMaskMethod = "user";
+      out.mask = input.sketchMask > 127;
+      out.method = "user";
     } else {
       SegmentResult s = segmentSketch(input.sketch, input.sketchHasAlpha);
       if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Sketch, "no drawing found: " + s.message);
-      r.sketchMask = s.mask;
-      r.sketchMaskMethod = s.method;
-      for (auto& w : s.warnings) r.warnings.push_back("sketch: " + w);
+      out.mask = s.mask;
+      out.method = s.method;
+      for (auto& w : s.warnings) out.warnings.push_back("sketch: " + w);
     }
-    ContourResult c = traceBoundary(r.sketchMask);
+    ContourResult c = traceBoundary(out.mask);
     if (c.status != ContourStatus::Ok) throw PipelineInputError(Src::Sketch, "the drawing has no usable outline: " + c.message);
-    r.sketchBoundary = c.polygon;
-  }
+    out.boundary = c.polygon;
+    out.ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    return out;
+  };
+  const bool parallel = options.threads >= 2;
+  progress("segment", 0);
+  std::future<SketchSide> sketchSide = std::async(parallel ? std::launch::async : std::launch::deferred, segmentSketchSide);
 
   // 2. Frame segmentation and boundary (needed for mapping and for the tracker's points).
   {
     StageTimer t(r.timings, "segment_frame");
-    progress("segment frame", 0);
     if (!input.videoMask.empty()) {
       r.frameMask = input.videoMask > 127;
       r.frameMaskMethod = "user";
@@ -138,6 +220,15 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     if (c.status != ContourStatus::Ok)
       throw PipelineInputError(Src::Video, "the character on the first frame has no usable outline: " + c.message);
     r.videoBoundary = c.polygon;
+  }
+
+  {
+    SketchSide side = sketchSide.get();
+    r.timings.push_back({"segment_sketch", side.ms});
+    r.sketchMask = std::move(side.mask);
+    r.sketchMaskMethod = std::move(side.method);
+    r.sketchBoundary = std::move(side.boundary);
+    r.warnings.insert(r.warnings.begin(), side.warnings.begin(), side.warnings.end());
   }
 
   // 3-5, 7-8. Skeleton mapping and pose matching.
@@ -166,6 +257,30 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
       k->imageHeight = input.sketch.rows;
     }
   }
+
+  // 11-12. Mesh and weights: they need only the rest skeleton, so they are
+  // built on a second thread while the video is tracked.
+  struct Rig {
+    MeshResult meshInfo;
+    BbwResult weights;
+    double meshMs = 0, weightsMs = 0;
+  };
+  auto buildRig = [&r, &options]() {
+    Rig out;
+    auto start = Clock::now();
+    out.meshInfo = buildMesh(r.sketchBoundary, r.restSkeleton, options.mesh);
+    if (out.meshInfo.status == MeshResult::Status::Error)
+      throw PipelineInputError(Src::Sketch, "the drawing could not be meshed: " + out.meshInfo.message);
+    auto mid = Clock::now();
+    out.meshMs = std::chrono::duration<double, std::milli>(mid - start).count();
+    const Mesh& mesh = out.meshInfo.mesh;
+    out.weights = boundedBiharmonicWeights(mesh.V, mesh.F, r.restSkeleton.joints, r.restSkeleton.bones, options.bbw);
+    if (out.weights.status == BbwStatus::Error)
+      throw PipelineInputError(Src::Sketch, "skinning weights failed: " + out.weights.message);
+    out.weightsMs = std::chrono::duration<double, std::milli>(Clock::now() - mid).count();
+    return out;
+  };
+  std::future<Rig> rig = std::async(parallel ? std::launch::async : std::launch::deferred, buildRig);
 
   // 6. Tracking, streamed frame by frame.
   {
@@ -203,26 +318,17 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
       r.warnings.push_back("motion: " + std::to_string(m.clampedEdges) + " bone lengths clamped");
   }
 
-  // 11. Mesh.
   {
-    StageTimer t(r.timings, "mesh");
-    progress("mesh", 0);
-    r.meshInfo = buildMesh(r.sketchBoundary, r.restSkeleton, options.mesh);
-    if (r.meshInfo.status == MeshResult::Status::Error) throw PipelineInputError(Src::Sketch, "the drawing could not be meshed: " + r.meshInfo.message);
+    progress("mesh and weights", 0);
+    Rig done = rig.get();
+    r.timings.push_back({"mesh", done.meshMs});
+    r.timings.push_back({"weights", done.weightsMs});
+    r.meshInfo = std::move(done.meshInfo);
     if (r.meshInfo.status == MeshResult::Status::Warning) r.warnings.push_back("mesh: " + r.meshInfo.message);
     r.mesh = r.meshInfo.mesh;
-  }
-
-  // 12. Weights.
-  {
-    StageTimer t(r.timings, "weights");
-    progress("weights", 0);
-    BbwResult w = boundedBiharmonicWeights(r.mesh.V, r.mesh.F, r.restSkeleton.joints, r.restSkeleton.bones,
-                                           options.bbw);
-    r.bbwStatus = w.status;
-    if (w.status == BbwStatus::Error) throw PipelineInputError(Src::Sketch, "skinning weights failed: " + w.message);
-    if (w.status == BbwStatus::MaxIterations) r.warnings.push_back("weights: " + w.message);
-    r.weights = std::move(w.W);
+    r.bbwStatus = done.weights.status;
+    if (done.weights.status == BbwStatus::MaxIterations) r.warnings.push_back("weights: " + done.weights.message);
+    r.weights = std::move(done.weights.W);
   }
 
   // 10. Depth order.
@@ -325,7 +431,6 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
       cv::insertChannel(alpha, textureImage, 3);
     }
     RenderTexture texture = prepareTexture(textureImage);
-    MeshRenderer renderer;
     RenderOptions ro;
     ro.width = r.outputWidth;
     ro.height = r.outputHeight;
@@ -336,14 +441,27 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     if (!options.backgroundImage.empty())
       cv::resize(options.backgroundImage, ro.backgroundImage, cv::Size(r.outputWidth, r.outputHeight), 0, 0,
                  cv::INTER_AREA);
+    auto renderFrame = [&](MeshRenderer& renderer, Eigen::MatrixX2d& V, int k) {
+      deformFrame(k, V);
+      return renderer.render(V, r.mesh.F, r.mesh.V, r.vertexDepth, texture, ro);
+    };
+    // With two threads a helper renders the odd frames (at most two ahead of
+    // the sink); this thread renders the even ones and hands all frames to
+    // the sink in order. Frames are rendered independently: same pixels.
+    OddFrameWorker helper;
+    if (parallel && r.outputFrames > 1)
+      helper.start(r.outputFrames, [&](MeshRenderer& renderer, Eigen::MatrixX2d& V, int k) {
+        return renderFrame(renderer, V, k);
+      });
+    MeshRenderer renderer;
     Eigen::MatrixX2d V;
     for (int k = 0; k < r.outputFrames; ++k) {
-      deformFrame(k, V);
-      cv::Mat frame = renderer.render(V, r.mesh.F, r.mesh.V, r.vertexDepth, texture, ro);
+      cv::Mat frame = helper.running() && k % 2 == 1 ? helper.take(k) : renderFrame(renderer, V, k);
       sink(frame, k);
       progress("render", (k + 1) / static_cast<double>(r.outputFrames));
     }
   }
+  r.totalMs = std::chrono::duration<double, std::milli>(Clock::now() - runStart).count();
   return r;
 }
 
@@ -355,7 +473,8 @@ std::string pipelineReportJson(const PipelineResult& r) {
     timings[t.stage] = t.ms;
     total += t.ms;
   }
-  timings["total"] = total;
+  // Stages overlap when the pipeline runs on two threads: total is wall time.
+  timings["total"] = r.totalMs > 0 ? r.totalMs : total;
   int flippedMax = 0;
   long flippedSum = 0;
   for (int f : r.flippedTriangles) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -49,7 +50,7 @@ struct PipelineRun {
   int width = 0, height = 0;
 };
 
-PipelineRun runPipeline(const SynthCase& c) {
+PipelineRun runPipeline(const SynthCase& c, int threads = 2) {
   PipelineInput in;
   in.sketch = c.sketch;
   in.sketchHasAlpha = c.sketchTransparent;
@@ -57,6 +58,7 @@ PipelineRun runPipeline(const SynthCase& c) {
   MemoryFrameSource src(framesOf(c), c.fps);
   PipelineOptions opt;
   opt.size = 160;
+  opt.threads = threads;
   PipelineRun run;
   run.result = animate(
       in, src, opt, [&](int w, int h, double) { run.width = w, run.height = h; },
@@ -99,12 +101,44 @@ TEST(Pipeline, AnimatesASyntheticCase) {
   EXPECT_EQ(report["sizes"]["joints"], 15);
 }
 
-TEST(Pipeline, SameInputsSameFrames) {
+TEST(Pipeline, SameInputsSameFramesOnOneOrTwoThreads) {
   SynthCase c = smallCase();
-  PipelineRun a = runPipeline(c), b = runPipeline(c);
+  PipelineRun a = runPipeline(c, 2), b = runPipeline(c, 2), one = runPipeline(c, 1);
   ASSERT_EQ(a.frames.size(), b.frames.size());
-  for (std::size_t k = 0; k < a.frames.size(); ++k)
+  ASSERT_EQ(a.frames.size(), one.frames.size());
+  for (std::size_t k = 0; k < a.frames.size(); ++k) {
     EXPECT_EQ(cv::norm(a.frames[k], b.frames[k], cv::NORM_INF), 0.0) << "frame " << k;
+    EXPECT_EQ(cv::norm(a.frames[k], one.frames[k], cv::NORM_INF), 0.0) << "frame " << k;
+  }
+  EXPECT_EQ(a.result.warnings, one.result.warnings);
+  // Stage timings are all reported whichever stages overlapped.
+  for (const char* stage : {"segment_sketch", "segment_frame", "map", "track", "mesh", "weights", "render"}) {
+    auto has = [&](const PipelineResult& r) {
+      return std::any_of(r.timings.begin(), r.timings.end(), [&](const StageTiming& t) { return t.stage == stage; });
+    };
+    EXPECT_TRUE(has(a.result) && has(one.result)) << stage;
+  }
+}
+
+TEST(Pipeline, AFailingSinkStopsTheRunCleanly) {
+  // The sink throws (e.g. the disk is full) while the second render thread
+  // is ahead: the error reaches the caller and the thread is joined.
+  SynthCase c = smallCase();
+  PipelineInput in;
+  in.sketch = c.sketch;
+  in.sketchHasAlpha = c.sketchTransparent;
+  in.videoSkeleton = c.videoSkeleton;
+  MemoryFrameSource src(framesOf(c), c.fps);
+  PipelineOptions opt;
+  opt.size = 96;
+  int seen = 0;
+  EXPECT_THROW(animate(in, src, opt, {},
+                       [&](const cv::Mat&, int k) {
+                         ++seen;
+                         if (k == 2) throw std::runtime_error("disk full");
+                       }),
+               std::runtime_error);
+  EXPECT_EQ(seen, 3);
 }
 
 TEST(Pipeline, AnimateCommandWritesOutputsReportAndDebug) {

@@ -97,11 +97,15 @@ struct PipelineOptions {
   int renderSamples = 2;                     ///< antialiasing samples per axis
   /// Frames sampled for the still-camera background model of frame 0 (0 = off).
   int backgroundSamples = 9;
+  /// Threads (1 or 2): with 2, the sketch is segmented while the frame is,
+  /// the mesh and weights are built while the video is tracked, and output
+  /// frames are rendered two at a time. The result does not depend on it.
+  int threads = 2;
 };
 
 struct StageTiming {
   std::string stage;
-  double ms = 0;
+  double ms = 0;  ///< wall time of the stage (stages may overlap when threads = 2)
 };
 
 struct PipelineResult {
@@ -136,6 +140,7 @@ struct PipelineResult {
   double maxTriangleAreaRatio = 0;        ///< over all frames and triangles
   double meanBoneAngleErrorDeg = 0;       ///< sketch vs video skeleton, over frames
   std::vector<StageTiming> timings;
+  double totalMs = 0;                     ///< wall time of the whole run
   std::vector<std::string> warnings;
 };
 
