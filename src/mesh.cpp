@@ -180,7 +180,19 @@ double uniform01(std::mt19937& rng) { return rng() * (1.0 / 4294967296.0); }
 
 /// Marks faces inside the boundary: parity of constrained edges crossed on the
 /// way from the infinite face (the CDT's face nesting level is odd inside).
-void markDomain(CDT& cdt) {
+// Marks the faces inside the polygon: nesting levels from the infinite face,
+// one level per crossed boundary edge. Only constrained edges that lie on the
+// polygon count (an edge is on it when both ends and its midpoint are): bone
+// constraints inside the shape, even one running from boundary to boundary,
+// do not change what is inside.
+void markDomain(CDT& cdt, const PolygonIndex& polygon, double tolerance) {
+  auto onPolygon = [&](double x, double y) { return polygon.distance({x, y}, tolerance) < tolerance; };
+  auto isBoundary = [&](CDT::Face_handle f, int i) {
+    if (!cdt.is_constrained(CDT::Edge(f, i))) return false;
+    const CPoint &a = f->vertex(CDT::cw(i))->point(), &b = f->vertex(CDT::ccw(i))->point();
+    return onPolygon(a.x(), a.y()) && onPolygon(b.x(), b.y()) &&
+           onPolygon(0.5 * (a.x() + b.x()), 0.5 * (a.y() + b.y()));
+  };
   for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->set_in_domain(false);
   std::unordered_map<CDT::Face_handle, int> level;
   std::queue<CDT::Face_handle> frontier;
@@ -195,7 +207,7 @@ void markDomain(CDT& cdt) {
       for (int i = 0; i < 3; ++i) {
         auto nb = f->neighbor(i);
         if (level.count(nb)) continue;
-        if (cdt.is_constrained(CDT::Edge(f, i))) {
+        if (isBoundary(f, i)) {
           next.push(nb);
         } else {
           level[nb] = lv;
@@ -203,7 +215,7 @@ void markDomain(CDT& cdt) {
         }
       }
     }
-    // Faces reached across constraints start the next level (skip any already
+    // Faces reached across the boundary start the next level (skip any already
     // reached at this level through another path).
     std::queue<CDT::Face_handle> fresh;
     while (!next.empty()) {
@@ -343,6 +355,10 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
   PointGrid grid(minX, minY, maxX, maxY, r);
   for (int j = 0; j < nj; ++j) grid.add({skeleton.joints(j, 0), skeleton.joints(j, 1)});
   std::vector<P2> boneSamples;
+  // Bone chains for the constrained edges: consecutive skeleton points along a
+  // bone (a joint is -1 - j, a bone sample its index), unless a clipped sample
+  // lies between them (the bone leaves the shape there).
+  std::vector<std::pair<int, int>> chainLinks;
   int clipped = 0;
   {
     PointGrid skel(minX, minY, maxX, maxY, boneStep);
@@ -352,18 +368,26 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
       P2 c{skeleton.joints(skeleton.bones(b, 1), 0), skeleton.joints(skeleton.bones(b, 1), 1)};
       double len = std::hypot(c.x - a.x, c.y - a.y);
       int n = static_cast<int>(std::ceil(len / boneStep - 1e-9));
+      int prev = -1 - skeleton.bones(b, 0);
+      bool broken = false;
       for (int i = 1; i < n; ++i) {
         double t = static_cast<double>(i) / n;
         P2 p{a.x + t * (c.x - a.x), a.y + t * (c.y - a.y)};
         if (!index.inside(p) || index.distance(p, clearance) < clearance) {
           ++clipped;
+          broken = true;
           continue;
         }
         if (skel.anyWithin(p, 0.5 * boneStep)) continue;
         skel.add(p);
         grid.add(p);
         boneSamples.push_back(p);
+        int here = static_cast<int>(boneSamples.size()) - 1;
+        if (!broken) chainLinks.emplace_back(prev, here);
+        prev = here;
+        broken = false;
       }
+      if (!broken && len > 0) chainLinks.emplace_back(prev, -1 - skeleton.bones(b, 1));
     }
   }
   res.boneSamples = static_cast<int>(boneSamples.size());
@@ -432,10 +456,45 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
     jv[j] = cdt.insert(CPoint(skeleton.joints(j, 0), skeleton.joints(j, 1)), hint);
     hint = jv[j]->face();
   }
-  for (auto& p : boneSamples) hint = cdt.insert(CPoint(p.x, p.y), hint)->face();
+  std::vector<CDT::Vertex_handle> sv;
+  sv.reserve(boneSamples.size());
+  for (auto& p : boneSamples) {
+    sv.push_back(cdt.insert(CPoint(p.x, p.y), hint));
+    hint = sv.back()->face();
+  }
   for (auto& p : samples) hint = cdt.insert(CPoint(p.x, p.y), hint)->face();
 
-  markDomain(cdt);
+  // Bones as constrained edges: every link of a bone chain that stays inside
+  // the polygon and crosses no other link (bones drawn across each other
+  // would need new vertices at the crossing; those links are left free).
+  {
+    auto pointOf = [&](int id) {
+      return id < 0 ? P2{skeleton.joints(-1 - id, 0), skeleton.joints(-1 - id, 1)} : boneSamples[id];
+    };
+    auto handleOf = [&](int id) { return id < 0 ? jv[-1 - id] : sv[id]; };
+    auto orient = [](P2 a, P2 b, P2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); };
+    auto properCross = [&](P2 a, P2 b, P2 c, P2 d) {
+      double d1 = orient(a, b, c), d2 = orient(a, b, d), d3 = orient(c, d, a), d4 = orient(c, d, b);
+      return ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
+    };
+    const size_t nl = chainLinks.size();
+    std::vector<char> keep(nl, 1);
+    for (size_t i = 0; i < nl; ++i) {
+      P2 a = pointOf(chainLinks[i].first), b = pointOf(chainLinks[i].second);
+      if (handleOf(chainLinks[i].first) == handleOf(chainLinks[i].second)) keep[i] = 0;
+      for (size_t e = 0; keep[i] && e < poly.size(); ++e)
+        if (properCross(a, b, poly[e], poly[(e + 1) % poly.size()])) keep[i] = 0;
+      for (size_t k = 0; keep[i] && k < nl; ++k)
+        if (k != i && properCross(a, b, pointOf(chainLinks[k].first), pointOf(chainLinks[k].second))) keep[i] = 0;
+    }
+    for (size_t i = 0; i < nl; ++i)
+      if (keep[i]) {
+        cdt.insert_constraint(handleOf(chainLinks[i].first), handleOf(chainLinks[i].second));
+        ++res.boneConstraints;
+      }
+  }
+
+  markDomain(cdt, index, 1e-7 * r);
   if (opt.refine) {
     size_t before = cdt.number_of_vertices();
     Mesher mesher(cdt);
@@ -443,7 +502,7 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
     mesher.init(true);
     mesher.refine_mesh();
     res.steinerPoints = static_cast<int>(cdt.number_of_vertices() - before);
-    markDomain(cdt);
+    markDomain(cdt, index, 1e-7 * r);
   }
 
   // Extract faces inside, numbering vertices in first-use order.

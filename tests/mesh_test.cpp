@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <set>
@@ -101,6 +102,36 @@ void expectGoodMesh(const MeshResult& r, const Eigen::MatrixX2d& boundary, const
   EXPECT_NEAR(r.minAngleDeg, triangleMinAngles(m.V, m.F).minCoeff(), 1e-12);
 }
 
+// Every bone is a chain of mesh edges: the vertices on its segment, in order,
+// are joined by edges (the bones are constrained edges), except where links
+// were left free (crossing bones): at most `freeLinks` such gaps in all.
+void expectBonesAreEdgeChains(const Mesh& m, const Skeleton& s, int freeLinks = 0) {
+  std::set<std::pair<int, int>> edges;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int i = 0; i < 3; ++i) {
+      int a = m.F(f, i), b = m.F(f, (i + 1) % 3);
+      edges.insert({std::min(a, b), std::max(a, b)});
+    }
+  int gaps = 0, links = 0;
+  for (int b = 0; b < s.boneCount(); ++b) {
+    Eigen::Vector2d p = s.joints.row(s.bones(b, 0)), q = s.joints.row(s.bones(b, 1));
+    Eigen::Vector2d d = q - p;
+    std::vector<std::pair<double, int>> on;
+    for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+      Eigen::Vector2d v = m.V.row(i);
+      double t = (v - p).dot(d) / d.squaredNorm();
+      if (t >= -1e-12 && t <= 1 + 1e-12 && (p + t * d - v).norm() < 1e-7) on.emplace_back(t, static_cast<int>(i));
+    }
+    std::sort(on.begin(), on.end());
+    ASSERT_GE(on.size(), 2u) << "bone " << b;
+    for (size_t k = 0; k + 1 < on.size(); ++k, ++links) {
+      int a = on[k].second, c = on[k + 1].second;
+      gaps += edges.count({std::min(a, c), std::max(a, c)}) ? 0 : 1;
+    }
+  }
+  EXPECT_LE(gaps, freeLinks) << "of " << links << " links";
+}
+
 TEST(Mesh, SquareWithSkeleton) {
   Eigen::MatrixX2d b = square();
   Skeleton s = makeSkeleton({{50, 20}, {50, 50}, {50, 80}, {20, 50}, {80, 50}}, {{0, 1}, {1, 2}, {1, 3}, {1, 4}});
@@ -114,6 +145,27 @@ TEST(Mesh, SquareWithSkeleton) {
   for (Eigen::Index i = 0; i < r.mesh.V.rows(); ++i)
     if (r.mesh.V(i, 0) == 50.0 && r.mesh.V(i, 1) > 20 && r.mesh.V(i, 1) < 80) ++onBone;
   EXPECT_GE(onBone, 10);
+  expectBonesAreEdgeChains(r.mesh, s);
+  EXPECT_GT(r.boneConstraints, 20);
+}
+
+TEST(Mesh, BoneFromBoundaryToBoundaryKeepsTheWholeShape) {
+  // Both joints on the outline: the bone's constrained edges cut the square
+  // in two, yet both halves are meshed.
+  Eigen::MatrixX2d b = square();
+  Skeleton s = makeSkeleton({{0, 50}, {50, 50}, {100, 50}}, {{0, 1}, {1, 2}});
+  MeshResult r = buildMesh(b, s);
+  expectGoodMesh(r, b, s);
+  expectBonesAreEdgeChains(r.mesh, s);
+}
+
+TEST(Mesh, CrossingBonesAreMeshedWithTheCrossingLinksFree) {
+  Eigen::MatrixX2d b = square();
+  Skeleton s = makeSkeleton({{20, 50}, {80, 50}, {50, 20}, {50, 80}}, {{0, 1}, {1, 2}, {2, 3}});
+  MeshResult r = buildMesh(b, s);
+  expectGoodMesh(r, b, s);
+  EXPECT_GT(r.boneConstraints, 10);
+  expectBonesAreEdgeChains(r.mesh, s, 2);
 }
 
 TEST(Mesh, LShape) {
@@ -121,8 +173,9 @@ TEST(Mesh, LShape) {
   Skeleton s = makeSkeleton({{30, 20}, {30, 70}, {100, 70}}, {{0, 1}, {1, 2}});
   MeshResult r = buildMesh(b, s);
   expectGoodMesh(r, b, s);
-  // Spacing follows the boundary: mean edge 5 px.
-  EXPECT_NEAR(r.spacing, 5.0, 1e-9);
+  // Spacing follows the boundary: the factor times the mean edge, 5 px.
+  EXPECT_NEAR(r.spacing, MeshOptions{}.spacingFactor * 5.0, 1e-9);
+  expectBonesAreEdgeChains(r.mesh, s);
 }
 
 TEST(Mesh, WithoutRefinementStillValid) {

@@ -1,8 +1,11 @@
 // Stage 11: the sketch mesh. A constrained Delaunay triangulation (CGAL) of the
 // sketch boundary polygon plus deterministic Poisson-disk interior samples, with
 // every skeleton joint and samples along every bone inserted as vertices (so
-// that the bone handles of the weights, stage 12, are mesh vertices), and an
-// optional Delaunay refinement for triangle quality.
+// that the bone handles of the weights, stage 12, are mesh vertices), the
+// bones between them inserted as constrained edges (clipped where a bone
+// leaves the shape; a bone crossing another bone is left unconstrained there),
+// and an optional Delaunay refinement for triangle quality (it may split the
+// bone edges; the new vertices lie on the bone).
 //
 // Coordinates are pixels of the sketch image: origin at the top-left pixel
 // corner, x to the right, y down; points are (x, y). Polygons and triangles are
@@ -22,7 +25,9 @@ struct MeshOptions {
   /// <= 0 means "the mean boundary edge length times spacingFactor".
   double spacing = 0.0;
   /// Used when spacing <= 0: spacing = spacingFactor * mean boundary edge length.
-  double spacingFactor = 1.0;
+  /// With the default 250-point boundary, 0.7 gives about 1,000-3,000
+  /// vertices for a character whatever the sketch's resolution.
+  double spacingFactor = 0.7;
   /// Distance between samples placed along each bone (pixels); <= 0 means
   /// the interior spacing times 0.5 (bones carry denser samples, so the
   /// weights' handles are well resolved).
@@ -77,6 +82,7 @@ struct MeshResult {
   int boneSamples = 0;       ///< samples on bones inserted (joints excluded)
   int steinerPoints = 0;     ///< vertices added by the refinement
   int snappedJoints = 0;     ///< joints spliced into the boundary
+  int boneConstraints = 0;   ///< bone segments inserted as constrained edges
 };
 
 /// Triangulates the inside of `boundary` (#P by 2, simple, positive shoelace
