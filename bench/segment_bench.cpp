@@ -1,5 +1,6 @@
 // Speed of segmentation and boundary tracing on drawn test pictures
-// (a 800x600 sketch on uneven paper, a 512x512 frame on clutter).
+// (a 800x600 and a 2500x2500 sketch on uneven paper, a 512x512 frame on
+// clutter alone and with 10 frames of a still camera, a synthetic case).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -7,12 +8,13 @@
 
 #include "sketchanim/contour.h"
 #include "sketchanim/segment.h"
+#include "sketchanim/synth.h"
 
 namespace {
 
 using namespace sketchanim;
 
-cv::Mat benchSketch() {
+cv::Mat benchSketch(double scale = 1) {
   const int w = 800, h = 600;
   cv::Mat img(h, w, CV_8UC3);
   for (int y = 0; y < h; ++y)
@@ -29,6 +31,7 @@ cv::Mat benchSketch() {
   cv::circle(img, {400, 110}, 60, cv::Scalar(50, 50, 50), 6, cv::LINE_AA);
   cv::line(img, {300, 280}, {120, 200}, cv::Scalar(40, 40, 200), 16, cv::LINE_AA);
   cv::line(img, {500, 280}, {680, 200}, cv::Scalar(40, 40, 200), 16, cv::LINE_AA);
+  if (scale != 1) cv::resize(img, img, cv::Size(), scale, scale, cv::INTER_CUBIC);
   return img;
 }
 
@@ -37,6 +40,15 @@ void BM_SegmentSketchPaper(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(segmentSketch(img, false).mask.data);
 }
 BENCHMARK(BM_SegmentSketchPaper)->Unit(benchmark::kMillisecond);
+
+// Issue 4 item 7: a 2500x2500 sketch (the drawing above scaled up, on a square page).
+void BM_SegmentSketch2500(benchmark::State& state) {
+  cv::Mat img(2500, 2500, CV_8UC3, cv::Scalar(245, 245, 245));
+  cv::Mat drawing = benchSketch(2500.0 / 800.0);
+  drawing(cv::Rect(0, 0, 2500, 1875)).copyTo(img(cv::Rect(0, 312, 2500, 1875)));
+  for (auto _ : state) benchmark::DoNotOptimize(segmentSketch(img, false).mask.data);
+}
+BENCHMARK(BM_SegmentSketch2500)->Unit(benchmark::kMillisecond);
 
 void BM_SegmentFrameGrabCut(benchmark::State& state) {
   const int n = 512;
@@ -55,6 +67,27 @@ void BM_SegmentFrameGrabCut(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(segmentFrame(img, s).mask.data);
 }
 BENCHMARK(BM_SegmentFrameGrabCut)->Unit(benchmark::kMillisecond);
+
+// Issue 4 item 7: a 512x512 frame with a still camera (10 sampled frames of
+// a synthetic biped on cluttered shapes): median, GrabCut, skeleton prior, matting.
+void BM_SegmentFrame512StillCamera(benchmark::State& state) {
+  SynthOptions so;
+  so.seed = 3;
+  so.kind = SynthKind::Biped;
+  so.videoWidth = 512;
+  so.videoHeight = 512;
+  so.frames = 30;
+  so.background = 3;
+  SynthCase c = makeSynthCase(so);
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < c.frames; f += 3) {
+    cv::Mat bgr;
+    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
+    frames.push_back(bgr);
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(segmentFrame(frames[0], c.videoSkeleton, frames).mask.data);
+}
+BENCHMARK(BM_SegmentFrame512StillCamera)->Unit(benchmark::kMillisecond);
 
 void BM_TraceBoundary(benchmark::State& state) {
   cv::Mat mask = segmentSketch(benchSketch(), false).mask;

@@ -171,6 +171,83 @@ cv::Mat estimatePaper(const cv::Mat& bgr, double scale, bool closing) {
   return bgF;
 }
 
+// Colour of the nearest pixel where `from` is non-zero, for every pixel (CV_8UC3).
+cv::Mat nearestColour(const cv::Mat& bgr, const cv::Mat& from, cv::Mat* distance = nullptr) {
+  cv::Mat dist, labels;
+  cv::distanceTransform(from == 0, dist, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  if (distance) *distance = dist;
+  std::vector<cv::Vec3b> colourOf(static_cast<size_t>(cv::countNonZero(from)) + 2, cv::Vec3b(0, 0, 0));
+  for (int y = 0; y < bgr.rows; ++y) {
+    const uchar* fr = from.ptr<uchar>(y);
+    const int* lr = labels.ptr<int>(y);
+    for (int x = 0; x < bgr.cols; ++x)
+      if (fr[x]) {
+        size_t l = static_cast<size_t>(lr[x]);
+        if (l >= colourOf.size()) colourOf.resize(l + 1);
+        colourOf[l] = bgr.at<cv::Vec3b>(y, x);
+      }
+  }
+  cv::Mat out(bgr.size(), CV_8UC3);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const int* lr = labels.ptr<int>(y);
+    cv::Vec3b* orow = out.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      size_t l = static_cast<size_t>(lr[x]);
+      orow[x] = l < colourOf.size() ? colourOf[l] : cv::Vec3b(0, 0, 0);
+    }
+  }
+  return out;
+}
+
+// Edge refinement by matting: in a band of `band` px on both sides of the
+// mask's edge, an edge pixel mixes the character's colour F (its nearest
+// pixel well inside the mask) with the background's B (the model, or the
+// nearest pixel well outside): I = B + alpha (F - B). It is inside when
+// alpha >= minAlpha (1/2: the edge lands where an anti-aliased or
+// motion-blurred edge is half covered). Pixels that are no such mix (farther than mixTolerance
+// |F - B| from the line: a dark outline), where F and B differ by less than
+// minContrast (Euclidean, 0..255), or far from any inner pixel (thin
+// parts) keep their label.
+cv::Mat refineEdge(const cv::Mat& bgr, const cv::Mat& bin, const cv::Mat& model, int band, double minContrast,
+                   double mixTolerance, double minAlpha) {
+  cv::Mat inner, outer;
+  cv::erode(bin, inner, disk(band));
+  cv::dilate(bin, outer, disk(band));
+  outer = outer == 0;
+  if (cv::countNonZero(inner) == 0 || cv::countNonZero(outer) == 0) return bin;
+  cv::Mat innerDist;
+  cv::Mat F = nearestColour(bgr, inner, &innerDist);
+  cv::Mat B = model.empty() ? nearestColour(bgr, outer) : model;
+  cv::Mat out = bin.clone();
+  const double minC2 = minContrast * minContrast;
+  for (int y = 0; y < bgr.rows; ++y) {
+    const uchar* ir = inner.ptr<uchar>(y);
+    const uchar* orow = outer.ptr<uchar>(y);
+    const cv::Vec3b* pr = bgr.ptr<cv::Vec3b>(y);
+    const cv::Vec3b* fr = F.ptr<cv::Vec3b>(y);
+    const cv::Vec3b* br = B.ptr<cv::Vec3b>(y);
+    uchar* res = out.ptr<uchar>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      if (ir[x] || orow[x]) continue;
+      if (innerDist.at<float>(y, x) > 2 * band + 1) continue;  // a thin part: no colour of its own nearby
+      double ib = 0, fb = 0, dot = 0;
+      for (int c = 0; c < 3; ++c) {
+        double f = static_cast<double>(fr[x][c]) - br[x][c];
+        double i = static_cast<double>(pr[x][c]) - br[x][c];
+        fb += f * f;
+        ib += i * i;
+        dot += i * f;
+      }
+      if (fb < minC2) continue;
+      const double alpha = dot / fb;
+      const double residual2 = std::max(0.0, ib - alpha * alpha * fb);  // |I - B - alpha (F - B)|^2
+      if (residual2 > mixTolerance * mixTolerance * fb) continue;      // not a mix of F and B (an outline)
+      res[x] = alpha >= minAlpha ? 255 : 0;
+    }
+  }
+  return out;
+}
+
 SegmentResult segmentAlpha(const cv::Mat& bgra, const SketchSegmentOptions& opt) {
   SegmentResult res;
   res.method = "alpha";
@@ -340,6 +417,7 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
     return f;
   };
   double threshold = 0;
+  cv::Mat background;  // CV_8UC3 background model at the working size, when there is one
   // Flat background: the border's colours agree.
   {
     std::vector<cv::Vec3b> border;
@@ -358,9 +436,37 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
     std::nth_element(dev.begin(), dev.begin() + static_cast<long>(dev.size() * 3 / 4), dev.end());
     if (dev[dev.size() * 3 / 4] <= opt.flatBorderTolerance) {
       cv::Mat flat(H, W, CV_8UC3, cv::Scalar(med[0], med[1], med[2]));
-      diff = maxAbsDiff(bgr, flat);
-      threshold = opt.flatThreshold;
-      res.method = "background";
+      cv::Mat d = maxAbsDiff(bgr, flat);
+      // A cluttered background can have a uniform border: the background is
+      // flat only when little differs from it apart from the regions that
+      // touch the skeleton (the character).
+      cv::Mat differs = d > opt.flatThreshold, labels;
+      const int count = cv::connectedComponents(differs, labels, 8, CV_32S);
+      std::vector<char> character(static_cast<size_t>(count), 0);
+      for (int y = 0; y < H; ++y) {
+        const uchar* br = bones.ptr<uchar>(y);
+        const int* lr = labels.ptr<int>(y);
+        for (int x = 0; x < W; ++x)
+          if (br[x]) character[static_cast<size_t>(lr[x])] = 1;
+      }
+      character[0] = 0;
+      int other = 0, characterArea = 0;
+      for (int y = 0; y < H; ++y) {
+        const int* lr = labels.ptr<int>(y);
+        for (int x = 0; x < W; ++x) {
+          if (lr[x] == 0) continue;
+          if (character[static_cast<size_t>(lr[x])])
+            ++characterArea;
+          else
+            ++other;
+        }
+      }
+      if (other <= opt.flatOutlierFraction * std::max(1, W * H - characterArea)) {
+        diff = d;
+        background = flat;
+        threshold = opt.flatThreshold;
+        res.method = "background";
+      }
     }
   }
   // Still camera: the median of the sampled frames.
@@ -391,6 +497,7 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
       cv::Mat stable = (d < opt.medianThreshold) & borderMask;
       if (cv::countNonZero(stable) > 0.9 * cv::countNonZero(borderMask)) {
         diff = d;
+        background = median;
         threshold = opt.medianThreshold;
         res.method = "median-background";
       }
@@ -420,6 +527,75 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
   cv::grabCut(bgr, gc, cv::Rect(), bgdModel, fgdModel, std::max(1, iterations), cv::GC_INIT_WITH_MASK);
   cv::Mat bin = (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD);
 
+  // Skeleton prior: every part of the character surrounds a bone. Each
+  // bone's radius is estimated from the first cut (twice the median distance
+  // of the pixels nearest to it); pixels farther than farFactor radii from
+  // every bone (and, with a background model, like the background) are sure
+  // background, and the cut is redone.
+  if (opt.farFactor > 0 && skeleton.boneCount() > 0) {
+    const int nb = skeleton.boneCount();
+    cv::Mat nearest(H, W, CV_32S), distance(H, W, CV_32F);
+    std::vector<Eigen::Vector2d> a(static_cast<size_t>(nb)), ab(static_cast<size_t>(nb));
+    for (int b = 0; b < nb; ++b) {
+      a[static_cast<size_t>(b)] = skeleton.joints.row(skeleton.bones(b, 0)).transpose() * factor;
+      ab[static_cast<size_t>(b)] = skeleton.joints.row(skeleton.bones(b, 1)).transpose() * factor - a[static_cast<size_t>(b)];
+    }
+    for (int y = 0; y < H; ++y) {
+      int* nr = nearest.ptr<int>(y);
+      float* dr = distance.ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        Eigen::Vector2d p(x + 0.5, y + 0.5);
+        double best = 1e30;
+        int bi = 0;
+        for (int b = 0; b < nb; ++b) {
+          const Eigen::Vector2d& A = a[static_cast<size_t>(b)];
+          const Eigen::Vector2d& D = ab[static_cast<size_t>(b)];
+          double len2 = D.squaredNorm();
+          double t = len2 > 0 ? std::clamp((p - A).dot(D) / len2, 0.0, 1.0) : 0.0;
+          double d2 = (p - A - t * D).squaredNorm();
+          if (d2 < best) best = d2, bi = b;
+        }
+        nr[x] = bi;
+        dr[x] = static_cast<float>(std::sqrt(best));
+      }
+    }
+    std::vector<std::vector<float>> perBone(static_cast<size_t>(nb));
+    for (int y = 0; y < H; ++y) {
+      const uchar* br = bin.ptr<uchar>(y);
+      const int* nr = nearest.ptr<int>(y);
+      const float* dr = distance.ptr<float>(y);
+      for (int x = 0; x < W; ++x)
+        if (br[x]) perBone[static_cast<size_t>(nr[x])].push_back(dr[x]);
+    }
+    std::vector<float> radius(static_cast<size_t>(nb));
+    for (int b = 0; b < nb; ++b) {
+      auto& v = perBone[static_cast<size_t>(b)];
+      float r = 0.5f * thick;
+      if (!v.empty()) {
+        std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+        r = std::max(r, 2.0f * v[v.size() / 2]);
+      }
+      radius[static_cast<size_t>(b)] = std::min(r, static_cast<float>(0.3 * skelDiag));
+    }
+    cv::Mat far(H, W, CV_8UC1);
+    for (int y = 0; y < H; ++y) {
+      const int* nr = nearest.ptr<int>(y);
+      const float* dr = distance.ptr<float>(y);
+      uchar* fr = far.ptr<uchar>(y);
+      for (int x = 0; x < W; ++x) {
+        bool isFar = dr[x] > opt.farFactor * radius[static_cast<size_t>(nr[x])] + 2;
+        if (isFar && !diff.empty()) isFar = diff.at<float>(y, x) < threshold;
+        fr[x] = isFar ? 255 : 0;
+      }
+    }
+    far &= ~bones;
+    if (cv::countNonZero(far & bin) > 0) {
+      gc.setTo(cv::GC_BGD, far);
+      cv::grabCut(bgr, gc, cv::Rect(), bgdModel, fgdModel, std::max(1, iterations), cv::GC_INIT_WITH_MASK);
+      bin = (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD);
+    }
+  }
+
   if (!diff.empty() && opt.rimThreshold > 0) {
     // Anti-aliased edge pixels (part character, part background) belong to it.
     cv::Mat rim;
@@ -442,6 +618,21 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
     cv::Mat up;
     cv::resize(bin, up, full.size(), 0, 0, cv::INTER_LINEAR);
     bin = up >= 128;
+  }
+  if (opt.edgeBand > 0) {
+    cv::Mat bgFull;
+    if (!background.empty()) {
+      if (factor < 1)
+        cv::resize(background, bgFull, full.size(), 0, 0, cv::INTER_LINEAR);
+      else
+        bgFull = background;
+    }
+    const int band = std::max(1, static_cast<int>(std::lround(opt.edgeBand)));
+    // Each pass moves the edge by up to `band` px and takes F from farther
+    // inside a mask that was too wide (a wide blur).
+    for (int pass = 0; pass < std::max(1, opt.edgePasses); ++pass)
+      bin = refineEdge(full, bin, bgFull, band, opt.edgeContrast, opt.edgeMixTolerance, opt.edgeAlpha);
+    bin = smoothEdge(bin, 0.8);
   }
   res.mask = bin;
   finish(res);

@@ -9,6 +9,7 @@
 #include "sketchanim/metrics.h"
 #include "sketchanim/segment.h"
 #include "sketchanim/skeleton.h"
+#include "sketchanim/synth.h"
 #include "test_util.h"
 
 namespace sketchanim {
@@ -237,6 +238,67 @@ TEST(SegmentFrame, StillCameraMedianBackground) {
   ASSERT_EQ(r.status, SegmentStatus::Ok);
   EXPECT_EQ(r.method, "median-background");
   EXPECT_GE(maskIoU(r.mask, truth), 0.93);
+}
+
+// A synthetic case on a cluttered background whose border is mostly one
+// colour (the flat-background test alone is fooled): the median of spread
+// frames must be used, and shapes touching the character must stay out.
+// With the old rule (the border test alone, checked below) the flat model
+// was used and the shapes were taken in (IoU 0.65 on this case's H.264
+// version); now about 0.96.
+TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
+  SynthOptions so;
+  so.seed = 1;
+  so.kind = SynthKind::Biped;
+  so.frames = 30;
+  SynthCase c = makeSynthCase(so);
+  ASSERT_EQ(c.background, 3);  // cluttered shapes
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < c.frames; f += 3) {
+    cv::Mat bgr;
+    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
+    frames.push_back(bgr);
+  }
+  SegmentResult r = segmentFrame(frames[0], c.videoSkeleton, frames);
+  ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
+  EXPECT_EQ(r.method, "median-background");
+  EXPECT_TRUE(isBinary(r.mask));
+  EXPECT_GE(maskIoU(r.mask, c.frameMask), 0.90);
+  // The old rule (the border test alone) takes the flat model and the clutter.
+  FrameSegmentOptions old;
+  old.flatOutlierFraction = 1;
+  old.farFactor = 0;
+  old.edgeBand = 0;
+  SegmentResult before = segmentFrame(frames[0], c.videoSkeleton, frames, old);
+  EXPECT_EQ(before.method, "background");
+  EXPECT_LT(maskIoU(before.mask, c.frameMask), 0.85);
+}
+
+// Matting of the edge: a blurred disc (like a motion-blurred or defocused
+// edge) on a flat background is cut where it is half covered, so the mask
+// matches the sharp disc, not the halo.
+TEST(SegmentFrame, BlurredEdgeIsCutWhereHalfCovered) {
+  cv::Mat img(240, 240, CV_8UC3, cv::Scalar(230, 235, 240)), truth = cv::Mat::zeros(240, 240, CV_8UC1);
+  cv::circle(img, {120, 120}, 50, cv::Scalar(40, 120, 200), cv::FILLED, cv::LINE_AA);
+  cv::circle(truth, {120, 120}, 50, cv::Scalar(255), cv::FILLED, cv::LINE_AA);
+  truth = truth >= 128;
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 2.5);
+  Skeleton s;
+  s.joints.resize(2, 2);
+  s.joints << 120, 90, 120, 150;
+  s.bones.resize(1, 2);
+  s.bones << 0, 1;
+  s.names = {"a", "b"};
+  SegmentResult r = segmentFrame(img, s);
+  ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
+  EXPECT_EQ(r.method, "background");
+  EXPECT_GE(maskIoU(r.mask, truth), 0.97);
+  // Area within 3% of the sharp disc's (the halo alone is ~10%).
+  EXPECT_NEAR(cv::countNonZero(r.mask) / static_cast<double>(cv::countNonZero(truth)), 1.0, 0.03);
+  FrameSegmentOptions noMatting;
+  noMatting.edgeBand = 0;
+  SegmentResult plain = segmentFrame(img, s, {}, noMatting);
+  EXPECT_LT(maskIoU(plain.mask, truth), maskIoU(r.mask, truth));
 }
 
 TEST(SegmentFrame, JointOutsideTheImageThrows) {

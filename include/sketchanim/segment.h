@@ -106,17 +106,43 @@ struct FrameSegmentOptions {
   /// median colour, that colour is the background: pixels farther than
   /// flatThreshold from it are probable foreground, pixels nearer than
   /// 0.35 * flatThreshold outside the skeleton's grown box sure background.
+  /// The border test alone is fooled by a cluttered background with a
+  /// uniform border: the background is flat only when the pixels farther
+  /// than flatThreshold from that colour, apart from the regions of them
+  /// that touch a bone (the character), are at most flatOutlierFraction of
+  /// the rest of the image.
   double flatBorderTolerance = 12;
   double flatThreshold = 20;
+  double flatOutlierFraction = 0.02;
   /// Still camera: with sampleFrames, the per-pixel median of the frames is the
   /// background when 90% of a border band agrees with it (no flat background
   /// found first); pixels farther than medianThreshold from it are probable
   /// foreground, as for the flat background.
   double medianThreshold = 30;
+  /// Skeleton prior: a bone's radius is twice the median distance to it of
+  /// the first cut's pixels nearest to it; pixels farther than farFactor
+  /// radii from every bone (and, with a background model, like the
+  /// background) become sure background and the cut is redone. 0 turns it off.
+  double farFactor = 2.0;
   /// With a background model, pixels next to the GrabCut mask that differ
   /// from the background by more than rimThreshold (anti-aliased edge pixels)
   /// are added; 0 turns this off.
   double rimThreshold = 0;
+  /// Edge matting at full resolution: within edgeBand px of the mask's edge
+  /// a pixel is a mix I = B + alpha (F - B) of the character's colour F
+  /// (nearest pixel edgeBand px inside) and the background's B (the model,
+  /// or the nearest pixel edgeBand px outside), inside when alpha >=
+  /// edgeAlpha; where those two colours
+  /// differ by less than edgeContrast (Euclidean, 0..255), or where the
+  /// pixel is no mix of the two (farther than edgeMixTolerance |F - B| from
+  /// their line: a dark outline), the label stays. edgeBand 0 turns it off.
+  double edgeBand = 3;
+  double edgeContrast = 40;
+  double edgeMixTolerance = 0.25;
+  /// The mixing fraction from which an edge pixel is inside.
+  double edgeAlpha = 0.5;
+  /// Matting passes (each moves the edge by up to edgeBand px).
+  int edgePasses = 2;
   /// Holes of the GrabCut mask up to keepHoleFraction of its area are filled;
   /// larger ones stay open when most of their pixels have the background
   /// model's colour (a gap between legs), or, without a background model,
