@@ -129,4 +129,73 @@ void BM_BbwGeneratedStar(benchmark::State& state) {
 BENCHMARK(BM_BbwGeneratedStar)->ArgName("threads")->Arg(1)->Arg(2)
     ->UseRealTime()->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
+// Issue 6 sizes: ~500, ~2,000 and ~8,000 vertices with 14 bones, a
+// seven-limbed figure (centre -> 7 x (mid, tip)) meshed by buildMesh with the
+// interior spacing adjusted to the vertex count (the counter reports it).
+struct SizedCase {
+  bool ok = false;
+  std::string error;
+  sketchanim::Mesh mesh;
+  sketchanim::Skeleton skeleton;
+};
+
+const SizedCase& sizedCase(int targetVertices) {
+  static std::map<int, SizedCase> cache;
+  auto it = cache.find(targetVertices);
+  if (it != cache.end()) return it->second;
+  SizedCase& c = cache[targetVertices];
+  const int lobes = 7;
+  const double cx = 500, cy = 500, R = 300;
+  c.skeleton.joints.resize(1 + 2 * lobes, 2);
+  c.skeleton.bones.resize(2 * lobes, 2);
+  c.skeleton.joints.row(0) << cx, cy;
+  for (int k = 0; k < lobes; ++k) {
+    const double t = 2 * M_PI * k / lobes;
+    c.skeleton.joints.row(1 + k) << cx + 0.45 * R * std::cos(t), cy + 0.45 * R * std::sin(t);
+    c.skeleton.joints.row(1 + lobes + k) << cx + 0.9 * R * std::cos(t), cy + 0.9 * R * std::sin(t);
+    c.skeleton.bones.row(k) << 0, 1 + k;
+    c.skeleton.bones.row(lobes + k) << 1 + k, 1 + lobes + k;
+  }
+  sketchanim::MeshOptions mo;
+  mo.spacing = std::sqrt(190000.0 / targetVertices);  // area ~ 1.9e5 px^2, then refined
+  for (int round = 0; round < 4; ++round) {
+    const int n = static_cast<int>(3400 / mo.spacing);  // boundary points ~ spacing apart (perimeter ~3400 px)
+    Eigen::MatrixX2d boundary(n, 2);
+    for (int i = 0; i < n; ++i) {
+      const double t = 2 * M_PI * i / n, r = R * (0.62 + 0.38 * std::cos(lobes * t));
+      boundary.row(i) << cx + r * std::cos(t), cy + r * std::sin(t);
+    }
+    sketchanim::MeshResult m = sketchanim::buildMesh(boundary, c.skeleton, mo);
+    if (m.status == sketchanim::MeshResult::Status::Error) {
+      c.error = "buildMesh: " + m.message;
+      return c;
+    }
+    c.mesh = m.mesh;
+    const double ratio = static_cast<double>(c.mesh.V.rows()) / targetVertices;
+    if (std::abs(ratio - 1) < 0.08) break;
+    mo.spacing *= std::sqrt(ratio);
+  }
+  c.ok = true;
+  return c;
+}
+
+void BM_BbwSized(benchmark::State& state) {
+  const SizedCase& c = sizedCase(static_cast<int>(state.range(0)));
+  if (!c.ok) {
+    state.SkipWithError(c.error.c_str());
+    return;
+  }
+  sketchanim::BbwOptions opt;
+  opt.threads = static_cast<int>(state.range(1));
+  sketchanim::BbwResult r;
+  for (auto _ : state) {
+    r = sketchanim::boundedBiharmonicWeights(c.mesh.V, c.mesh.F, c.skeleton.joints, c.skeleton.bones, opt);
+    benchmark::DoNotOptimize(r.W.data());
+  }
+  state.counters["bones"] = static_cast<double>(c.skeleton.boneCount());
+  report(state, r, nullptr);
+}
+BENCHMARK(BM_BbwSized)->ArgNames({"vertices", "threads"})->ArgsProduct({{500, 2000, 8000}, {1, 2}})
+    ->UseRealTime()->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
+
 }  // namespace

@@ -3,7 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 #include <random>
+
+#include "sketchanim/lbs.h"
 
 using namespace sketchanim;
 
@@ -293,4 +298,239 @@ TEST(Render, ReusedRendererEqualsOneOff) {
   const cv::Mat b = renderer.render(V * 0.4, F, V, Eigen::VectorXd(), tex, small);  // smaller, after a bigger one
   EXPECT_EQ(maxAbsDiff(b, renderMesh(V * 0.4, F, V, Eigen::VectorXd(), tex, small)), 0);
   EXPECT_EQ(maxAbsDiff(renderer.render(V, F, V, Eigen::VectorXd(), tex, big), a), 0);
+}
+
+namespace {
+
+using T23 = Eigen::Matrix<double, 2, 3>;
+
+T23 rotationAbout(double angle, double cx, double cy) {
+  T23 t;
+  t << std::cos(angle), -std::sin(angle), 0, std::sin(angle), std::cos(angle), 0;
+  t.col(2) = Eigen::Vector2d(cx, cy) - t.leftCols<2>() * Eigen::Vector2d(cx, cy);
+  return t;
+}
+
+// Two rectangles side by side in one mesh: the body [10, 40] x [10, 50]
+// (bone 0) and an arm [44, 74] x [24, 32] (bone 1), each a jittered grid;
+// texture: body blue, arm red (opaque), transparent elsewhere.
+struct BodyAndArm {
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  Eigen::MatrixXd W;
+  cv::Mat tex;
+  BodyAndArm() {
+    Eigen::MatrixX2d Vb, Va;
+    Eigen::MatrixX3i Fb, Fa;
+    gridMesh(10, 10, 40, 50, 6, 8, 0.3, 1, Vb, Fb);
+    gridMesh(44, 24, 74, 32, 6, 2, 0.3, 2, Va, Fa);
+    V.resize(Vb.rows() + Va.rows(), 2);
+    V << Vb, Va;
+    F.resize(Fb.rows() + Fa.rows(), 3);
+    F << Fb, (Fa.array() + static_cast<int>(Vb.rows())).matrix();
+    W = Eigen::MatrixXd::Zero(V.rows(), 2);
+    W.topRows(Vb.rows()).col(0).setOnes();
+    W.bottomRows(Va.rows()).col(1).setOnes();
+    tex = cv::Mat(80, 80, CV_8UC4, cv::Scalar(0, 0, 0, 0));
+    tex(cv::Rect(10, 10, 30, 40)).setTo(cv::Scalar(255, 0, 0, 255));
+    tex(cv::Rect(44, 24, 30, 8)).setTo(cv::Scalar(0, 0, 255, 255));
+  }
+};
+
+}  // namespace
+
+TEST(Render, HiddenArmIsDrawnBehindTheBody) {
+  // The arm swings about its shoulder (44, 28) by 180 degrees so that it lies
+  // across the body; with a negative depth (a joint hidden in the video) the
+  // body covers it, with a positive one it covers the body.
+  const BodyAndArm m;
+  const LbsDeformer lbs(m.V, m.W);
+  Eigen::MatrixX2d D;
+  lbs.deform({rotationAbout(0, 0, 0), rotationAbout(M_PI, 44, 28)}, D);  // arm now on [14, 44] x [24, 32]
+  RenderOptions opt;
+  opt.width = opt.height = 80;
+  Eigen::VectorXd boneDepth(2);
+  for (double armDepth : {-1.0, 1.0}) {
+    boneDepth << 0, armDepth;
+    const Eigen::VectorXd z = lbs.blend(boneDepth);
+    for (int threads : {1, 2}) {
+      opt.threads = threads;
+      const cv::Mat img = renderMesh(D, m.F, m.V, z, m.tex, opt);
+      const cv::Vec4b blue(255, 0, 0, 255), red(0, 0, 255, 255);
+      // Overlap (arm over the body): body in front when the arm is hidden.
+      for (int x = 16; x < 39; x += 3)
+        for (int y = 25; y < 31; y += 2)
+          ASSERT_EQ(img.at<cv::Vec4b>(y, x), armDepth < 0 ? blue : red) << x << "," << y << " depth " << armDepth;
+      // Body away from the arm: always body; the arm's old place: empty.
+      EXPECT_EQ(img.at<cv::Vec4b>(15, 25), blue);
+      EXPECT_EQ(img.at<cv::Vec4b>(45, 25), blue);
+      EXPECT_EQ(img.at<cv::Vec4b>(28, 60), cv::Vec4b(0, 0, 0, 0));
+    }
+  }
+  // Per-triangle depth gives the same order here.
+  boneDepth << 0, -1;
+  opt.depth = DepthInterpolation::PerTriangle;
+  const cv::Mat img = renderMesh(D, m.F, m.V, lbs.blend(boneDepth), m.tex, opt);
+  EXPECT_EQ(img.at<cv::Vec4b>(28, 25), cv::Vec4b(255, 0, 0, 255));
+}
+
+TEST(Render, RotatingTheWholeSkeletonRotatesTheRender) {
+  // Every bone gets the same rotation about the image centre: LBS rotates
+  // the mesh rigidly and the render rotates with it.
+  const BodyAndArm m;
+  Eigen::MatrixXd W = m.W;
+  W.col(0) = 0.3 + 0.4 * (m.V.col(0).array() / 80.0);  // mixed weights: a real blend
+  W.col(1) = 1.0 - W.col(0).array();
+  const LbsDeformer lbs(m.V, W);
+  RenderOptions opt;
+  opt.width = opt.height = 84;
+  opt.view << 1, 0, 2, 0, 1, 2;  // the mesh centred in the frame (centre 42, 42 in output)
+  Eigen::MatrixX2d D;
+  lbs.deform({rotationAbout(0, 40, 40), rotationAbout(0, 40, 40)}, D);
+  const cv::Mat rest = renderMesh(D, m.F, m.V, Eigen::VectorXd(), m.tex, opt);
+  // Quarter and half turns map pixel centres onto pixel centres: the image
+  // rotates exactly, up to the silhouette's sample pattern (edge pixels).
+  const std::pair<double, cv::RotateFlags> turns[] = {{M_PI / 2, cv::ROTATE_90_CLOCKWISE}, {M_PI, cv::ROTATE_180}};
+  for (const auto& [angle, flag] : turns) {
+    const T23 R = rotationAbout(angle, 40, 40);  // y down: a positive angle turns clockwise on screen
+    lbs.deform({R, R}, D);
+    const cv::Mat img = renderMesh(D, m.F, m.V, Eigen::VectorXd(), m.tex, opt);
+    cv::Mat want;
+    cv::rotate(rest, want, flag);
+    int interior = 0;
+    for (int y = 1; y < 83; ++y)
+      for (int x = 1; x < 83; ++x) {
+        bool solid = true;  // all 3x3 neighbours of the expected pixel opaque: not a silhouette pixel
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) solid &= want.at<cv::Vec4b>(y + dy, x + dx)[3] == 255;
+        if (!solid) continue;
+        ++interior;
+        const cv::Vec4b a = img.at<cv::Vec4b>(y, x), b = want.at<cv::Vec4b>(y, x);
+        for (int c = 0; c < 4; ++c) ASSERT_LE(std::abs(a[c] - b[c]), 1) << angle << " at " << x << "," << y;
+      }
+    EXPECT_GT(interior, 900);
+    // Coverage (total alpha) is preserved up to the edge pattern.
+    EXPECT_NEAR(cv::sum(img)[3], cv::sum(rest)[3], 0.01 * cv::sum(rest)[3]);
+  }
+  // An odd angle: the arm's far end moves to where the rotation puts it.
+  const double a = 0.6;
+  const T23 R = rotationAbout(a, 40, 40);
+  lbs.deform({R, R}, D);
+  const cv::Mat img = renderMesh(D, m.F, m.V, Eigen::VectorXd(), m.tex, opt);
+  for (const Eigen::Vector2d& p : {Eigen::Vector2d(70, 28), Eigen::Vector2d(25, 20), Eigen::Vector2d(30, 45)}) {
+    const Eigen::Vector2d q = R * p.homogeneous() + Eigen::Vector2d(2, 2);  // mesh -> output
+    const cv::Vec4b want = m.tex.at<cv::Vec4b>(static_cast<int>(p.y()), static_cast<int>(p.x()));
+    EXPECT_EQ(img.at<cv::Vec4b>(static_cast<int>(q.y()), static_cast<int>(q.x())), want) << p.transpose();
+  }
+}
+
+TEST(Render, IdentitySkinningReproducesTheRestImage) {
+  // A jittered mesh over a soft-alpha texture, identity bone transforms, the
+  // default 2x2 antialiasing and per-vertex depth: the rest image comes back.
+  cv::Mat tex = randomTexture(60, 44, false, 21);
+  cv::GaussianBlur(tex, tex, cv::Size(5, 5), 1.5);  // smooth colours, like a drawing
+  for (int y = 0; y < 44; ++y)
+    for (int x = 0; x < 60; ++x) tex.at<cv::Vec4b>(y, x)[3] = static_cast<uint8_t>(std::clamp(40 + 3 * x + y, 0, 255));
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(0, 0, 60, 44, 10, 7, 0.35, 4, V, F);
+  Eigen::MatrixXd W(V.rows(), 3);
+  for (int v = 0; v < V.rows(); ++v) {
+    W.row(v) << 1 + V(v, 0), 1 + V(v, 1), 30;
+    W.row(v) /= W.row(v).sum();
+  }
+  const LbsDeformer lbs(V, W);
+  Eigen::MatrixX2d D;
+  lbs.deform(std::vector<T23>(3, rotationAbout(0, 0, 0)), D);
+  RenderOptions opt;
+  opt.width = 60;
+  opt.height = 44;
+  const cv::Mat img = renderMesh(D, F, V, lbs.blend(Eigen::Vector3d(1, -2, 0.5)), tex, opt);
+  for (int y = 0; y < 44; ++y)
+    for (int x = 0; x < 60; ++x) {
+      const cv::Vec4b p = img.at<cv::Vec4b>(y, x), q = tex.at<cv::Vec4b>(y, x);
+      ASSERT_LE(std::abs(p[3] - q[3]), 1) << x << "," << y;
+      for (int c = 0; c < 3; ++c) ASSERT_LE(std::abs(p[c] * p[3] - q[c] * q[3]) / 255.0, 1.5) << x << "," << y;
+    }
+}
+
+TEST(Render, CachedTextureClassesFollowTextureAndMesh) {
+  // The renderer caches which triangles are opaque per texture and mesh;
+  // a new texture or new texture coordinates must not reuse stale classes.
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(2, 2, 38, 30, 6, 5, 0.3, 3, V, F);
+  cv::Mat a(32, 40, CV_8UC4, cv::Scalar(10, 200, 30, 255)), b = a.clone();
+  b(cv::Rect(0, 0, 20, 32)).setTo(cv::Scalar(0, 0, 0, 0));  // left half transparent
+  const RenderTexture ta = prepareTexture(a), tb = prepareTexture(b);
+  EXPECT_NE(ta.id, tb.id);
+  RenderOptions opt;
+  opt.width = 40;
+  opt.height = 32;
+  MeshRenderer r;
+  EXPECT_EQ(maxAbsDiff(r.render(V, F, V, Eigen::VectorXd(), ta, opt), renderMesh(V, F, V, Eigen::VectorXd(), ta, opt)), 0);
+  const cv::Mat withB = r.render(V, F, V, Eigen::VectorXd(), tb, opt);
+  EXPECT_EQ(maxAbsDiff(withB, renderMesh(V, F, V, Eigen::VectorXd(), tb, opt)), 0);
+  EXPECT_EQ(withB.at<cv::Vec4b>(15, 10), cv::Vec4b(0, 0, 0, 0));
+  Eigen::MatrixX2d UV = V;
+  UV.col(0) = 40.0 - UV.col(0).array();  // mirrored lookup: now the right half is transparent
+  const cv::Mat mirrored = r.render(V, F, UV, Eigen::VectorXd(), tb, opt);
+  EXPECT_EQ(maxAbsDiff(mirrored, renderMesh(V, F, UV, Eigen::VectorXd(), tb, opt)), 0);
+  EXPECT_EQ(mirrored.at<cv::Vec4b>(15, 30), cv::Vec4b(0, 0, 0, 0));
+  EXPECT_EQ(mirrored.at<cv::Vec4b>(15, 10), cv::Vec4b(10, 200, 30, 255));
+}
+
+TEST(Render, AlphaCutoffAboveZeroTestsEverySample) {
+  cv::Mat tex(20, 40, CV_8UC4, cv::Scalar(0, 0, 255, 255));
+  tex(cv::Rect(20, 0, 20, 20)).setTo(cv::Scalar(0, 255, 0, 60));  // right half faint
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(0, 0, 40, 20, 4, 2, 0.2, 6, V, F);
+  RenderOptions opt;
+  opt.width = 40;
+  opt.height = 20;
+  cv::Mat img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  EXPECT_EQ(img.at<cv::Vec4b>(10, 30)[3], 60);
+  opt.alphaCutoff = 100;  // faint texels are discarded
+  img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  EXPECT_EQ(img.at<cv::Vec4b>(10, 30), cv::Vec4b(0, 0, 0, 0));
+  EXPECT_EQ(img.at<cv::Vec4b>(10, 10), cv::Vec4b(0, 0, 255, 255));
+  opt.alphaCutoff = 255;  // everything discarded
+  img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  EXPECT_EQ(cv::countNonZero(img.reshape(1)), 0);
+  opt.alphaCutoff = -1;  // nothing discarded, also fully transparent texels
+  tex(cv::Rect(0, 0, 20, 20)).setTo(cv::Scalar(0, 0, 0, 0));
+  img = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+  EXPECT_EQ(img.at<cv::Vec4b>(10, 10), cv::Vec4b(0, 0, 0, 0));
+  EXPECT_EQ(img.at<cv::Vec4b>(10, 30)[3], 60);
+}
+
+TEST(Render, DownscaledFineDetailDoesNotAlias) {
+  // One-texel black/white stripes shrunk 4x: every pixel is mid grey (the
+  // mip level's average), not a black or white moire.
+  cv::Mat tex(64, 64, CV_8UC4, cv::Scalar(0, 0, 0, 255));
+  for (int x = 0; x < 64; x += 2) tex.col(x).setTo(cv::Scalar(255, 255, 255, 255));
+  const RenderTexture t = prepareTexture(tex);
+  ASSERT_GE(t.levels.size(), 2u);
+  EXPECT_EQ(t.levels[0].width, 32);
+  EXPECT_EQ(t.levels[1].height, 16);
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(0, 0, 64, 64, 4, 4, 0.2, 7, V, F);
+  RenderOptions opt;
+  opt.width = opt.height = 16;
+  opt.view << 0.25, 0, 0, 0, 0.25, 0;
+  const cv::Mat img = renderMesh(V, F, V, Eigen::VectorXd(), t, opt);
+  for (int y = 1; y < 15; ++y)
+    for (int x = 1; x < 15; ++x) {
+      const cv::Vec4b p = img.at<cv::Vec4b>(y, x);
+      ASSERT_EQ(p[3], 255);
+      ASSERT_NEAR(p[0], 128, 2) << x << "," << y;
+    }
+  // Odd sizes: the last level is 1x1, the mean colour.
+  const RenderTexture odd = prepareTexture(cv::Mat(5, 3, CV_8UC3, cv::Scalar(9, 99, 199)));
+  ASSERT_EQ(odd.levels.size(), 3u);  // 2x3, 1x2, 1x1
+  EXPECT_EQ(odd.levels.back().width, 1);
+  EXPECT_EQ(odd.levels.back().height, 1);
+  EXPECT_EQ(odd.levels.back().bgraPremultiplied[1], 99 * 257);
 }

@@ -16,10 +16,25 @@
 // triangle with the largest z and the one right behind it (strictly larger
 // wins, so on equal z the lower triangle index is in front). Colour: bilinear
 // texture lookup with premultiplied alpha (texels outside the texture clamp
-// to the edge), front layer over the layer behind, shaded at the pixel centre
-// once per distinct (front, behind) pair among the pixel's samples (like
-// MSAA), averaged over the samples (coverage antialiasing) and composited
-// over the background.
+// to the edge; when the view shrinks the texture by a factor r >= 2, i.e.
+// r = 1 / sqrt|det(view's 2x2 part)|, the lookup is in mip level
+// L = floor(log2 r), a 2^L times smaller 2x2-box-filtered copy, so a
+// downscaled sketch does not alias), front layer over the layer behind,
+// shaded at the pixel centre once per distinct (front, behind) pair among
+// the pixel's samples (like MSAA), averaged over the samples (coverage
+// antialiasing) and composited over the background.
+//
+// How it is fast (the result does not depend on it): the frame is cut into
+// horizontal bands of about 32k samples, each rasterised and shaded while its
+// z-buffer sits in cache; a triangle's span on each sample row comes from an
+// incremental exact integer division (no per-sample edge tests); the two
+// depth layers are 64-bit keys (depth bits, then ~triangle index) kept with
+// branch-free min/max (vectorised; an AVX2 build of the same code is picked
+// at run time, no FMA, so the pixels are identical); a triangle whose texels
+// are all opaque (summed-area table, cached per texture and mesh) skips the
+// per-sample transparency test and one whose texels are all transparent is
+// dropped; a pixel whose samples all hold the same (front, behind) pair is
+// shaded once; texels are 16-bit premultiplied, blended 4 channels at a time.
 #pragma once
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -28,10 +43,28 @@
 
 namespace sketchanim {
 
-/// A texture converted once for many renders: premultiplied BGRA floats.
+/// A texture converted once for many renders (by prepareTexture).
 struct RenderTexture {
   int width = 0, height = 0;
-  std::vector<float> bgraPremultiplied;  ///< width*height*4 values in [0, 255], row-major
+  /// width*height*4 premultiplied BGRA values, row-major, 8-bit value * 257
+  /// (0..65535): round(colour * alpha * 257 / 255) and alpha * 257.
+  std::vector<uint16_t> bgraPremultiplied;
+  std::vector<uint8_t> alpha;  ///< width*height straight 8-bit alpha (the transparency test)
+  /// Mip levels 1, 2, ...: level k is ceil(width / 2^k) x ceil(height / 2^k),
+  /// each texel the mean of (up to) 2x2 texels of level k-1, same encoding;
+  /// down to a longest side of 1 or at most 12 levels.
+  struct Level {
+    int width = 0, height = 0;
+    std::vector<uint16_t> bgraPremultiplied;
+  };
+  std::vector<Level> levels;
+  /// (width+1)*(height+1) summed-area table of the texels with alpha 0:
+  /// entry (y, x) counts them in [0, x) x [0, y).
+  std::vector<int32_t> transparentCount;
+  /// Unique per prepareTexture call (0: unknown). A MeshRenderer caches, per
+  /// texture id and mesh (F, UV), which triangles are fully opaque; change a
+  /// texture's contents only by calling prepareTexture again.
+  uint64_t id = 0;
 };
 
 /// bgra: CV_8UC4 (straight alpha) or CV_8UC3 (opaque). Throws
@@ -70,18 +103,36 @@ struct RenderOptions {
   int threads = 1;
 };
 
-/// Renders frames, keeping its scratch buffers (two depth layers and triangle
-/// ids per sample) between calls: use one per thread for a frame sequence.
+namespace detail {
+struct RenderTriangle;  // set-up triangle (src/render.cpp)
+}
+
+/// Renders frames, keeping its scratch buffers (triangles, bands, a band's
+/// two depth layers) between calls: use one per thread for a frame sequence.
 /// The output depends only on the arguments, never on earlier calls.
 class MeshRenderer {
  public:
+  MeshRenderer();
+  ~MeshRenderer();
+  MeshRenderer(const MeshRenderer&);
+  MeshRenderer(MeshRenderer&&) noexcept;
+  MeshRenderer& operator=(const MeshRenderer&);
+  MeshRenderer& operator=(MeshRenderer&&) noexcept;
+
   /// Same contract as renderMesh below.
   cv::Mat render(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const Eigen::MatrixX2d& UV,
                  const Eigen::VectorXd& z, const RenderTexture& texture, const RenderOptions& options = {});
 
  private:
-  std::vector<float> z1_, z2_;
-  std::vector<int32_t> id1_, id2_;
+  std::vector<detail::RenderTriangle> tris_;
+  // Per face: 0 every texel under it opaque, 1 mixed, 2 all transparent; valid
+  // for texture faceClassTexture_ and the mesh (faceClassF_, faceClassUV_).
+  std::vector<uint8_t> faceClass_;
+  uint64_t faceClassTexture_ = 0;
+  Eigen::MatrixX3i faceClassF_;
+  Eigen::MatrixX2d faceClassUV_;
+  std::vector<int32_t> bandStart_, bandTris_;
+  std::vector<int64_t> keys_[2];  // per thread: a band's two depth layers (front, then behind)
 };
 
 /// Renders the mesh (a one-off MeshRenderer).
