@@ -1,11 +1,17 @@
 // Speed of stage 6 (skeleton tracking): cost per frame of SkeletonTracker::step
-// for --tracker fast and best on a generated 512x512 clip (textured body and a
-// limb that turns about its parent), and the one-off setup cost.
+// for --tracker fast and best on generated clips (a synthetic 15-joint biped,
+// synth.h) at 256x256, 512x512 and 1280x720, with OpenCV on 1 or 2 threads,
+// and the one-off setup cost. Decoding is excluded (frames are in memory).
+//
+//   sketchanim_bench --benchmark_filter=BM_Track
+// BM_TrackStep/<mode 0 fast, 1 best>/<side: 256, 512, 720 (=1280x720)>/<threads>
 #include <benchmark/benchmark.h>
 
-#include <cmath>
+#include <map>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "sketchanim/synth.h"
 #include "sketchanim/track.h"
 
 namespace {
@@ -18,48 +24,38 @@ struct Clip {
   Skeleton skel;
 };
 
-const Clip& clip() {
-  static const Clip c = [] {
-    Clip c;
-    const cv::Size size(512, 512);
-    cv::RNG rng(5);
-    cv::Mat tex(size, CV_8UC3);
-    rng.fill(tex, cv::RNG::UNIFORM, cv::Scalar::all(0), cv::Scalar::all(255));
-    cv::GaussianBlur(tex, tex, cv::Size(0, 0), 3);
-    cv::normalize(tex, tex, 20, 235, cv::NORM_MINMAX);
-    cv::Mat body = cv::Mat::zeros(size, CV_8UC1), limb = cv::Mat::zeros(size, CV_8UC1);
-    cv::rectangle(body, cv::Rect(160, 140, 90, 240), 255, cv::FILLED);
-    cv::rectangle(limb, cv::Rect(205, 150, 190, 40), 255, cv::FILLED);
-    cv::bitwise_or(body, limb, c.mask);
-    c.skel.joints.resize(4, 2);
-    c.skel.joints << 205, 370, 205, 170, 300, 170, 380, 170;
-    c.skel.bones.resize(3, 2);
-    c.skel.bones << 0, 1, 1, 2, 2, 3;
-    c.skel.names = {"pelvis", "neck", "elbow", "hand"};
-    c.skel.depth.assign(4, std::nullopt);
-    for (int f = 0; f < 40; ++f) {
-      cv::Mat frame(size, CV_8UC3, cv::Scalar(230, 230, 230));
-      cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, 1.5 * f, 0, 1, 0.5 * f);
-      cv::Mat rot = cv::getRotationMatrix2D(cv::Point2f(205, 170), 1.2 * f, 1.0);
-      rot.at<double>(0, 2) += 1.5 * f;
-      rot.at<double>(1, 2) += 0.5 * f;
-      for (auto [m, a] : {std::pair{body, shift}, std::pair{limb, rot}}) {
-        cv::Mat t, k;
-        cv::warpAffine(tex, t, a, size);
-        cv::warpAffine(m, k, a, size);
-        t.copyTo(frame, k);
-      }
-      c.frames.push_back(frame);
-    }
-    return c;
-  }();
-  return c;
+const Clip& clip(int side) {
+  static std::map<int, Clip> cache;
+  auto it = cache.find(side);
+  if (it != cache.end()) return it->second;
+  SynthOptions so;
+  so.seed = 3;
+  so.kind = SynthKind::Biped;
+  so.motion = SynthMotion::Walk;
+  so.frames = 40;
+  so.videoWidth = side == 720 ? 1280 : side;
+  so.videoHeight = side;
+  so.background = 2;
+  so.noiseSigma = 2;
+  so.motionBlur = false;
+  SynthCase c = makeSynthCase(so);
+  Clip k;
+  k.skel = c.videoSkeleton;
+  k.mask = c.frameMask;
+  for (int f = 0; f < c.frames; ++f) {
+    cv::Mat bgr;
+    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
+    k.frames.push_back(bgr);
+  }
+  return cache.emplace(side, std::move(k)).first->second;
 }
 
 void BM_TrackStep(benchmark::State& state) {
-  const Clip& c = clip();
+  const Clip& c = clip(static_cast<int>(state.range(1)));
   TrackOptions o;
   o.mode = state.range(0) == 0 ? TrackerMode::Fast : TrackerMode::Best;
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(static_cast<int>(state.range(2)));
   std::unique_ptr<SkeletonTracker> tracker;
   size_t f = 0;
   for (auto _ : state) {
@@ -72,12 +68,18 @@ void BM_TrackStep(benchmark::State& state) {
     TrackStep st = tracker->step(c.frames[f++]);
     benchmark::DoNotOptimize(st.positions.data());
   }
-  state.SetLabel(trackerModeName(o.mode));
+  cv::setNumThreads(threads);
+  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.SetLabel(std::string(trackerModeName(o.mode)) + " " + std::to_string(c.frames[0].cols) + "x" +
+                 std::to_string(c.frames[0].rows) + " J=" + std::to_string(c.skel.jointCount()));
 }
-BENCHMARK(BM_TrackStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackStep)
+    ->ArgsProduct({{0, 1}, {256, 512, 720}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_TrackSetup(benchmark::State& state) {
-  const Clip& c = clip();
+  const Clip& c = clip(512);
   TrackOptions o;
   o.mode = state.range(0) == 0 ? TrackerMode::Fast : TrackerMode::Best;
   for (auto _ : state) {

@@ -10,10 +10,22 @@
 //  3. a joint whose live weight fell below minVisibleFraction is hidden and is
 //     carried with its parent (rotation of the parent's fit, bone length kept);
 //     bone lengths may change only slowly;
-//  4. every rematchInterval frames all points are re-matched against frame 0 by
-//     LK starting at their current estimate (live points) or at the prediction
-//     from their bone's joints (lost points), with a forward-backward check back
-//     to frame 0: this removes drift and re-acquires points after an occlusion.
+//  4. articulated search (boneSearch): each limb bone, root outwards, is turned
+//     about its parent joint over +-45 degrees and scored by the appearance of
+//     its frame-0 points in this frame; a clearly better angle is adopted for
+//     the bone's subtree (limbs turning faster than the flow can follow);
+//  5. every rematchInterval frames all points are re-matched against frame 0,
+//     warped per bone by the bone's current rotation and scale, by LK starting
+//     at their current estimate (live points) or at the prediction from their
+//     bone's joints (lost points), with a forward-backward check: this removes
+//     drift and re-acquires points after an occlusion.
+// Best also finds the whole character's shift from the previous frame by
+// coarse masked template matching before the flow (jumps, hops).
+//
+// Measured and dropped (synthetic benchmark, 12 cases): a trunk translation +
+// rotation search against frame 0 (slides on flat-coloured trunks: -0.06
+// <delta>avg), the coarse shift in Fast (-0.07), offline smoothing with
+// sigma 0.7 frames (-0.04: the clips are low-fps, smoothing cuts corners).
 #include "sketchanim/track.h"
 
 #include <Eigen/Dense>
@@ -84,6 +96,8 @@ struct SkeletonTracker::Impl {
   int frame = 0;
   int maxPoints = 2000;
   int rematchInterval = 1;
+  double pointSpacing = 1;   // grid spacing of the sampled points (work pixels)
+  Vec2 lastShift = Vec2::Zero();  // previous coarse shift (velocity prior)
 
   cv::Mat gray0, prevGray;
   std::vector<cv::Mat> pyr0;  // LK pyramid of frame 0
@@ -113,6 +127,7 @@ struct SkeletonTracker::Impl {
   std::vector<Vec2> pos, prevPos;
   std::vector<bool> vis;
   std::vector<double> len0;  // frame-0 length of the bone to the parent
+  std::vector<int> subtreeSize;  // joints in the subtree of each joint (itself included)
 
   cv::Mat toWorkGray(const cv::Mat& bgr) const {
     if (bgr.empty() || bgr.type() != CV_8UC3)
@@ -159,6 +174,9 @@ struct SkeletonTracker::Impl {
     for (int j = 0; j < J; ++j)
       if (tree.parent[j] >= 0) len0[j] = (j0[j] - j0[tree.parent[j]]).norm();
 
+    subtreeSize.assign(J, 1);
+    for (auto it = tree.order.rbegin(); it != tree.order.rend(); ++it)
+      if (tree.parent[*it] >= 0) subtreeSize[tree.parent[*it]] += subtreeSize[*it];
     samplePoints(mask0);
   }
 
@@ -218,6 +236,7 @@ struct SkeletonTracker::Impl {
     }
     // Subsample on a regular grid to about maxPoints.
     double spacing = std::max(1.0, std::sqrt(double(cands.size()) / std::max(1, maxPoints)));
+    pointSpacing = spacing;
     cv::Mat eig;
     cv::cornerMinEigenVal(gray0, eig, 5, 3);
     for (const Cand& c : cands) {
@@ -299,6 +318,65 @@ struct SkeletonTracker::Impl {
     return cv::Rect(ix0, iy0, ix1 - ix0, iy1 - iy0);
   }
 
+  /// Translation of the whole character from the previous frame to this one
+  /// (work pixels), by masked template matching at a coarse scale around the
+  /// previous shift; catches motions too fast for the flow.
+  Vec2 coarseShift(const cv::Mat& gray, const std::vector<int>& ids) {
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (int i : ids) {
+      x0 = std::min(x0, cur[i].x), y0 = std::min(y0, cur[i].y);
+      x1 = std::max(x1, cur[i].x), y1 = std::max(y1, cur[i].y);
+    }
+    if (ids.size() < 20 || x1 - x0 < 8 || y1 - y0 < 8) return Vec2::Zero();
+    const double side = std::max(x1 - x0, y1 - y0);
+    const double f = std::max(1.0, side / 40.0);  // coarse pixel size
+    const int pad = 2;
+    cv::Rect tr(int(std::floor(x0)) - pad, int(std::floor(y0)) - pad, int(std::ceil(x1 - x0)) + 2 * pad + 1,
+                int(std::ceil(y1 - y0)) + 2 * pad + 1);
+    tr &= cv::Rect(0, 0, workSize.width, workSize.height);
+    if (tr.width < 8 || tr.height < 8) return Vec2::Zero();
+    const int range = int(std::ceil(0.45 * side));  // search +- range around the previous shift
+    Vec2 c0 = lastShift;
+    cv::Size ts(std::max(4, int(std::lround(tr.width / f))), std::max(4, int(std::lround(tr.height / f))));
+    cv::Mat tmpl;
+    cv::resize(prevGray(tr), tmpl, ts, 0, 0, cv::INTER_AREA);
+    cv::Mat mask(ts, CV_8UC1, cv::Scalar(0));
+    int rad = std::max(1, int(std::lround(1.5 * pointSpacing / f)));
+    for (int i : ids)
+      cv::circle(mask, cv::Point(int((cur[i].x - tr.x) / f), int((cur[i].y - tr.y) / f)), rad, 255, cv::FILLED);
+    cv::Rect sr(tr.x + int(std::lround(c0.x())) - range, tr.y + int(std::lround(c0.y())) - range, tr.width + 2 * range,
+                tr.height + 2 * range);
+    cv::Mat search;
+    cv::Size ss(int(std::lround(sr.width / f)), int(std::lround(sr.height / f)));
+    if (ss.width <= ts.width || ss.height <= ts.height) return Vec2::Zero();
+    cv::Mat big;
+    cv::getRectSubPix(gray, sr.size(), cv::Point2f(sr.x + 0.5f * (sr.width - 1), sr.y + 0.5f * (sr.height - 1)), big);
+    cv::resize(big, search, ss, 0, 0, cv::INTER_AREA);
+    cv::Mat tf, sf, res;
+    tmpl.convertTo(tf, CV_32F);
+    search.convertTo(sf, CV_32F);
+    cv::matchTemplate(sf, tf, res, cv::TM_SQDIFF, mask);
+    double mn;
+    cv::Point loc;
+    cv::minMaxLoc(res, &mn, nullptr, &loc, nullptr);
+    // Sub-pixel refinement (parabola) of the minimum.
+    auto sub = [&](float l, float m, float r) {
+      float den = l - 2 * m + r;
+      return den > 1e-6f ? std::clamp(0.5f * (l - r) / den, -0.5f, 0.5f) : 0.f;
+    };
+    double dx = loc.x, dy = loc.y;
+    if (loc.x > 0 && loc.x < res.cols - 1)
+      dx += sub(res.at<float>(loc.y, loc.x - 1), res.at<float>(loc.y, loc.x), res.at<float>(loc.y, loc.x + 1));
+    if (loc.y > 0 && loc.y < res.rows - 1)
+      dy += sub(res.at<float>(loc.y - 1, loc.x), res.at<float>(loc.y, loc.x), res.at<float>(loc.y + 1, loc.x));
+    // Template origin in the search image corresponds to shift = dx*f' - range.
+    double fx = double(sr.width) / ss.width, fy = double(sr.height) / ss.height;
+    Vec2 d(dx * fx - range + c0.x(), dy * fy - range + c0.y());
+    if (!d.allFinite()) return Vec2::Zero();
+    lastShift = d;
+    return d;
+  }
+
   void propagate(const cv::Mat& gray) {
     const float fbThr = float(opt.fbThreshold);
     std::vector<int> ids;
@@ -315,9 +393,19 @@ struct SkeletonTracker::Impl {
     std::vector<unsigned char> st1, st2;
     std::vector<float> e1, e2;
     cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    // Coarse whole-character shift first (fast motion: jumps, hops).
+    cv::Point2f shift(0.f, 0.f);
+    if (opt.coarseShift && opt.mode == TrackerMode::Best) {
+      Vec2 d = coarseShift(gray, ids);
+      // Small shifts are left to the flow (the coarse estimate is noisier).
+      if (d.norm() >= opt.coarseShiftMin * scale)
+        shift = cv::Point2f(float(std::round(d.x())), float(std::round(d.y())));
+    }
     to = from;
+    for (auto& z : to) z += shift;
     if (useLk) {
-      cv::calcOpticalFlowPyrLK(prevGray, gray, from, to, st1, e1, cv::Size(15, 15), 3, crit);
+      cv::calcOpticalFlowPyrLK(prevGray, gray, from, to, st1, e1, cv::Size(15, 15), 3, crit,
+                               cv::OPTFLOW_USE_INITIAL_FLOW);
       back = from;
       cv::calcOpticalFlowPyrLK(gray, prevGray, to, back, st2, e2, cv::Size(15, 15), 3, crit,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
@@ -330,7 +418,9 @@ struct SkeletonTracker::Impl {
     if (opt.mode == TrackerMode::Best) {
       // DIS dense flow, forward and backward, on the region of the character.
       cv::Rect roi = workRoi();
-      cv::Mat a = prevGray(roi).clone(), c = gray(roi).clone();
+      cv::Mat a = prevGray(roi).clone(), c;
+      cv::getRectSubPix(gray, roi.size(),
+                        cv::Point2f(roi.x + shift.x + 0.5f * (roi.width - 1), roi.y + shift.y + 0.5f * (roi.height - 1)), c);
       cv::Mat fwd, bwd;
       dis->calc(a, c, fwd);
       dis->calc(c, a, bwd);
@@ -345,7 +435,7 @@ struct SkeletonTracker::Impl {
         bool inside = qx >= 0 && qy >= 0 && qx < roi.width && qy < roi.height;
         if (inside && err < lkErr[k]) {
           lkErr[k] = err;
-          to[k] = cv::Point2f(qx + ox, qy + oy);
+          to[k] = cv::Point2f(qx + ox, qy + oy) + shift;
         }
       }
     }
@@ -480,7 +570,169 @@ struct SkeletonTracker::Impl {
     }
   }
 
+  /// Re-matching against frame 0 warped per bone by the bone's current
+  /// similarity (from its two joints), so that rotated limbs still match.
+  void rematchWarped(const cv::Mat& gray) {
+    const int B = skel.boneCount();
+    std::vector<std::vector<int>> byBone(B);
+    for (size_t i = 0; i < cur.size(); ++i) byBone[bone[i]].push_back(int(i));
+    const float fbThr = float(opt.fbThreshold);
+    cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    const cv::Size win(15, 15);
+    for (int k = 0; k < B; ++k) {
+      if (byBone[k].empty()) continue;
+      int a = skel.bones(k, 0), c = skel.bones(k, 1);
+      Vec2 v0 = j0[c] - j0[a], v = pos[c] - pos[a];
+      double n0 = v0.norm(), n = v.norm();
+      if (n0 < 1e-9 || n < 1e-9) continue;
+      double s = std::clamp(n / n0, 0.5, 2.0);
+      double ang = std::atan2(v.y(), v.x()) - std::atan2(v0.y(), v0.x());
+      Mat2 R;
+      R << std::cos(ang), -std::sin(ang), std::sin(ang), std::cos(ang);
+      Mat2 M = s * R;
+      Vec2 mid0 = 0.5 * (j0[a] + j0[c]), mid = 0.5 * (pos[a] + pos[c]);
+      Vec2 t = mid - M * mid0;  // q = M p + t
+      // Region of the bone's points in the current frame.
+      std::vector<int> ids;
+      std::vector<cv::Point2f> from, to;
+      std::vector<float> limit;
+      float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+      for (int i : byBone[k]) {
+        Vec2 w = M * Vec2(p0[i].x, p0[i].y) + t;
+        Vec2 q = alive[i] ? Vec2(cur[i].x, cur[i].y) : predict(i);
+        if (!q.allFinite() || !w.allFinite()) continue;
+        ids.push_back(i);
+        from.emplace_back(float(w.x()), float(w.y()));
+        to.emplace_back(float(q.x()), float(q.y()));
+        limit.push_back(float(alive[i] ? opt.rematchRadius : 2 * opt.rematchRadius));
+        for (const cv::Point2f& z : {from.back(), to.back()}) {
+          x0 = std::min(x0, z.x), y0 = std::min(y0, z.y);
+          x1 = std::max(x1, z.x), y1 = std::max(y1, z.y);
+        }
+      }
+      if (ids.empty()) continue;
+      const float m = 24.f;
+      int ix0 = std::max(0, int(std::floor(x0 - m))), iy0 = std::max(0, int(std::floor(y0 - m)));
+      int ix1 = std::min(workSize.width, int(std::ceil(x1 + m))), iy1 = std::min(workSize.height, int(std::ceil(y1 + m)));
+      if (ix1 - ix0 < 16 || iy1 - iy0 < 16) continue;
+      cv::Rect roi(ix0, iy0, ix1 - ix0, iy1 - iy0);
+      cv::Mat aff = (cv::Mat_<double>(2, 3) << M(0, 0), M(0, 1), t.x() - ix0, M(1, 0), M(1, 1), t.y() - iy0);
+      cv::Mat tmpl;
+      cv::warpAffine(gray0, tmpl, aff, roi.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      cv::Mat img = gray(roi);
+      for (auto& z : from) z -= cv::Point2f(float(ix0), float(iy0));
+      for (auto& z : to) z -= cv::Point2f(float(ix0), float(iy0));
+      std::vector<cv::Point2f> pred = to, back = from;
+      std::vector<unsigned char> st1, st2;
+      std::vector<float> e1, e2;
+      cv::calcOpticalFlowPyrLK(tmpl, img, from, to, st1, e1, win, 1, crit, cv::OPTFLOW_USE_INITIAL_FLOW);
+      cv::calcOpticalFlowPyrLK(img, tmpl, to, back, st2, e2, win, 1, crit, cv::OPTFLOW_USE_INITIAL_FLOW);
+      for (size_t q = 0; q < ids.size(); ++q) {
+        int i = ids[q];
+        if (!st1[q] || !st2[q]) continue;
+        float fb = std::hypot(back[q].x - from[q].x, back[q].y - from[q].y);
+        float moved = std::hypot(to[q].x - pred[q].x, to[q].y - pred[q].y);
+        if (fb > fbThr || moved > limit[q] || e1[q] > 14.f) continue;
+        if (to[q].x < 0 || to[q].y < 0 || to[q].x >= roi.width || to[q].y >= roi.height) continue;
+        cur[i] = to[q] + cv::Point2f(float(ix0), float(iy0));
+        if (!alive[i]) quality[i] = 0.5f;
+        alive[i] = 1;
+      }
+    }
+  }
+
+  static float sampleGray(const cv::Mat& g, double x, double y) {
+    x = std::clamp(x, 0.0, double(g.cols - 1));
+    y = std::clamp(y, 0.0, double(g.rows - 1));
+    int x0 = int(x), y0 = int(y);
+    int x1 = std::min(x0 + 1, g.cols - 1), y1 = std::min(y0 + 1, g.rows - 1);
+    float fx = float(x - x0), fy = float(y - y0);
+    const float a = g.at<unsigned char>(y0, x0), b = g.at<unsigned char>(y0, x1);
+    const float c = g.at<unsigned char>(y1, x0), d = g.at<unsigned char>(y1, x1);
+    return (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + d * fx) * fy;
+  }
+
+  /// Articulated search: each bone (root outwards) turned about its parent
+  /// joint over a range of angles, scored by the appearance of its frame-0
+  /// points against this frame; adopted (with the subtree) when clearly
+  /// better than the flow's pose. Catches limbs turning too fast for the flow.
+  void boneSearch(const cv::Mat& gray, const std::vector<double>& frac) {
+    const int B = skel.boneCount();
+    std::vector<std::vector<int>> byBone(B);
+    for (size_t i = 0; i < p0.size(); ++i) byBone[bone[i]].push_back(int(i));
+    std::vector<float> ref(p0.size());
+    for (size_t i = 0; i < p0.size(); ++i) ref[i] = sampleGray(gray0, p0[i].x, p0[i].y);
+    // bone index per child joint
+    std::vector<int> boneOf(J, -1);
+    for (int k = 0; k < B; ++k) {
+      int a = skel.bones(k, 0), c = skel.bones(k, 1);
+      if (tree.parent[c] == a) boneOf[c] = k;
+      else if (tree.parent[a] == c) boneOf[a] = k;
+    }
+    const double step = opt.boneSearchStep * M_PI / 180, range = opt.boneSearchRange * M_PI / 180;
+    for (int c : tree.order) {
+      int a = tree.parent[c];
+      if (a < 0 || boneOf[c] < 0) continue;
+      const std::vector<int>& pts = byBone[boneOf[c]];
+      if (pts.size() < 8) continue;
+      Vec2 v0 = j0[c] - j0[a], v = pos[c] - pos[a];
+      double n0 = v0.norm(), n = v.norm();
+      if (n0 < 1e-9 || n < 1e-9) continue;
+      double s = n / n0;
+      double base = std::atan2(v.y(), v.x()) - std::atan2(v0.y(), v0.x());
+      auto cost = [&](double ang) {
+        double cs = std::cos(ang) * s, sn = std::sin(ang) * s;
+        double sum = 0;
+        for (int i : pts) {
+          double dx = p0[i].x - j0[a].x(), dy = p0[i].y - j0[a].y();
+          double qx = pos[a].x() + cs * dx - sn * dy, qy = pos[a].y() + sn * dx + cs * dy;
+          double e = std::abs(sampleGray(gray, qx, qy) - ref[i]);
+          if (qx < 0 || qy < 0 || qx > workSize.width - 1 || qy > workSize.height - 1) e = 40;
+          sum += std::min(e, 40.0);
+        }
+        return sum / pts.size();
+      };
+      double c0 = cost(base), bestC = c0, bestA = base;
+      if (subtreeSize[c] > opt.boneSearchMaxSubtree * J) continue;
+      if (frac[c] >= opt.boneSearchMaxFrac && c0 < opt.boneSearchMinCost) continue;
+      for (double d = -range; d <= range + 1e-9; d += step) {
+        double cc = cost(base + d);
+        if (cc < bestC) bestC = cc, bestA = base + d;
+      }
+      for (double d = -step; d <= step + 1e-9; d += step / 4) {
+        double cc = cost(bestA + d);
+        if (cc < bestC) bestC = cc, bestA = bestA + d;
+      }
+      if (!(bestC < opt.boneSearchGain * c0) || c0 - bestC < opt.boneSearchMinGain || std::abs(bestA - base) < 0.5 * step)
+        continue;
+      // Adopt: turn the subtree of c about a by (bestA - base).
+      double dA = bestA - base;
+      Mat2 R;
+      R << std::cos(dA), -std::sin(dA), std::sin(dA), std::cos(dA);
+      std::vector<bool> inSub(J, false);
+      inSub[c] = true;
+      for (int j : tree.order)
+        if (tree.parent[j] >= 0 && inSub[tree.parent[j]]) inSub[j] = true;
+      for (int j = 0; j < J; ++j) {
+        if (!inSub[j]) continue;
+        pos[j] = pos[a] + R * (pos[j] - pos[a]);
+        A[j] = R * A[j];
+        b[j] = pos[j];
+      }
+      // Points of the turned bones that disagree with the new pose are lost
+      // (the re-matching looks for them around the new prediction).
+      for (size_t i = 0; i < p0.size(); ++i) {
+        int k = bone[i];
+        if (!inSub[skel.bones(k, 0)] && !inSub[skel.bones(k, 1)]) continue;
+        if (!alive[i]) continue;
+        Vec2 q = predict(int(i));
+        if ((q - Vec2(cur[i].x, cur[i].y)).norm() > 2 * opt.rematchRadius) alive[i] = 0;
+      }
+    }
+  }
+
   void rematch(const cv::Mat& gray) {
+    if (opt.warpedRematch) return rematchWarped(gray);
     std::vector<int> ids;
     std::vector<cv::Point2f> from, to, back;
     std::vector<float> limit;
@@ -543,6 +795,7 @@ struct SkeletonTracker::Impl {
     prevPos = pos;
     for (int j = 0; j < J; ++j) frac[j] = fitJoint(j);
     placeJoints(frac, prevA);
+    if (opt.boneSearch) boneSearch(gray, frac);
     if (rematchInterval > 0 && frame % rematchInterval == 0) {
       rematch(gray);
       // Refit with the re-matched points (visibility may come back).
@@ -592,6 +845,31 @@ Eigen::MatrixX2d SkeletonTracker::samplePoints() const {
   return P;
 }
 
+void smoothTracks(Tracks& t, double sigmaFrames) {
+  const int F = t.frameCount(), J = t.jointCount();
+  if (!(sigmaFrames > 0) || F < 3) return;
+  const int R = int(std::ceil(2.5 * sigmaFrames));
+  std::vector<double> g(R + 1);
+  for (int d = 0; d <= R; ++d) g[d] = std::exp(-0.5 * d * d / (sigmaFrames * sigmaFrames));
+  std::vector<Eigen::MatrixX2d> out = t.positions;
+  for (int f = 1; f < F; ++f) {
+    for (int j = 0; j < J; ++j) {
+      // Centred window (no lag), truncated at the clip's ends symmetrically so
+      // that a constant velocity is reproduced exactly.
+      int r = std::min({R, f, F - 1 - f});
+      Eigen::RowVector2d sum = Eigen::RowVector2d::Zero();
+      double sw = 0;
+      for (int d = -r; d <= r; ++d) {
+        double w = g[std::abs(d)] * (t.visible[f + d][j] == t.visible[f][j] ? 1.0 : 0.25);
+        sum += w * t.positions[f + d].row(j);
+        sw += w;
+      }
+      out[f].row(j) = sum / sw;
+    }
+  }
+  t.positions.swap(out);
+}
+
 Tracks trackFrames(const Skeleton& s, const std::vector<cv::Mat>& framesBgr, const cv::Mat& mask0, double fps,
                    const TrackOptions& options) {
   if (framesBgr.empty()) throw std::invalid_argument("trackFrames: no frames");
@@ -609,6 +887,7 @@ Tracks trackFrames(const Skeleton& s, const std::vector<cv::Mat>& framesBgr, con
     t.positions.push_back(st.positions);
     t.visible.push_back(st.visible);
   }
+  smoothTracks(t, options.smoothSigma);
   return t;
 }
 

@@ -231,8 +231,97 @@ TEST_P(TrackModes, FrameZeroIsInputAndDeterministic) {
   EXPECT_LT((n.positions[9].row(0) - a.positions[9].row(0)).norm(), 3.0);
 }
 
+TEST_P(TrackModes, LimbTurningFasterThanTheFlow) {
+  // The arm swings 100 degrees in 4 frames (the hand moves ~30 px a frame):
+  // the bone search about the neck has to find it.
+  Character c = makeCharacter();
+  const cv::Point2d neck(60, 50);
+  std::vector<cv::Mat> frames;
+  std::vector<Eigen::MatrixX2d> truth;
+  for (int f = 0; f < 8; ++f) {
+    double angle = -25.0 * M_PI / 180.0 * std::min(f, 4);
+    cv::Mat still = rigid(0, {}, {}), turn = rigid(angle, neck, {});
+    frames.push_back(composite(c.bg, {c.body, c.arm}, {still, turn}));
+    Eigen::MatrixX2d p = c.skel.joints;
+    p.row(2) = apply(turn, c.skel.joints.row(2).transpose()).transpose();
+    truth.push_back(p);
+  }
+  TrackOptions o;
+  o.mode = GetParam();
+  Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
+  EXPECT_LT(maxError(t, truth, 0), 1.5);
+  EXPECT_LT(maxError(t, truth, 2), 4.0);
+  EXPECT_TRUE(t.visible[7][2]);
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, TrackModes, ::testing::Values(TrackerMode::Best, TrackerMode::Fast),
                          [](const auto& info) { return std::string(trackerModeName(info.param)); });
+
+TEST(TrackBest, JumpFasterThanTheFlow) {
+  // The whole character moves 24 px a frame (a jump), then stops.
+  Character c = makeCharacter();
+  c.size = cv::Size(220, 300);
+  c.bg = cv::Mat(c.size, CV_8UC3, cv::Scalar(235, 235, 235));
+  for (Layer* l : {&c.body, &c.arm}) {
+    cv::Mat col = texture(c.size, l == &c.body ? 7 : 11), m = cv::Mat::zeros(c.size, CV_8UC1);
+    l->mask.copyTo(m(cv::Rect(0, 0, 160, 160)));
+    l->colour = col;
+    l->mask = m;
+  }
+  c.mask0 = cv::Mat::zeros(c.size, CV_8UC1);
+  cv::bitwise_or(c.body.mask, c.arm.mask, c.mask0);
+  c.skel.imageWidth = c.size.width;
+  c.skel.imageHeight = c.size.height;
+  std::vector<cv::Mat> frames;
+  std::vector<Eigen::MatrixX2d> truth;
+  for (int f = 0; f < 10; ++f) {
+    double dy = 24.0 * std::min(f, 5);
+    cv::Mat m = rigid(0, {}, {0.5 * dy, dy});
+    frames.push_back(composite(c.bg, {c.body, c.arm}, {m, m}));
+    Eigen::MatrixX2d p = c.skel.joints;
+    p.col(0).array() += 0.5 * dy;
+    p.col(1).array() += dy;
+    truth.push_back(p);
+  }
+  TrackOptions o;
+  o.mode = TrackerMode::Best;
+  Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
+  for (int j = 0; j < 3; ++j) EXPECT_LT(maxError(t, truth, j), 2.0) << "joint " << j;
+}
+
+TEST(TrackSmooth, KeepsFrameZeroAndConstantVelocityAndReducesNoise) {
+  Tracks t;
+  t.width = t.height = 100;
+  t.fps = 10;
+  t.joints = {"a"};
+  cv::RNG rng(3);
+  Tracks noisy = t;
+  for (int f = 0; f < 30; ++f) {
+    Eigen::MatrixX2d p(1, 2);
+    p << 10 + 2.0 * f, 50 - 1.0 * f;
+    t.positions.push_back(p);
+    t.visible.push_back({true});
+    Eigen::MatrixX2d q = p;
+    if (f > 0) q.array() += Eigen::Array<double, 1, 2>(rng.gaussian(1.0), rng.gaussian(1.0));
+    noisy.positions.push_back(q);
+    noisy.visible.push_back({true});
+  }
+  Tracks s = t;
+  smoothTracks(s, 1.5);
+  for (int f = 0; f < 30; ++f) EXPECT_LT((s.positions[f] - t.positions[f]).norm(), 1e-9) << "frame " << f;
+  Tracks n = noisy;
+  smoothTracks(n, 1.5);
+  EXPECT_TRUE(n.positions[0] == noisy.positions[0]);
+  double before = 0, after = 0;
+  for (int f = 1; f < 30; ++f) {
+    before += (noisy.positions[f] - t.positions[f]).norm();
+    after += (n.positions[f] - t.positions[f]).norm();
+  }
+  EXPECT_LT(after, 0.7 * before);
+  Tracks z = noisy;
+  smoothTracks(z, 0);
+  for (int f = 0; f < 30; ++f) EXPECT_TRUE(z.positions[f] == noisy.positions[f]);
+}
 
 TEST(TrackApi, RejectsBadInput) {
   Character c = makeCharacter();

@@ -1,8 +1,12 @@
 // Stage 6: tracking the video skeleton through the video, with per-joint
 // visibility. Classical and CPU-only: many points on the character around each
 // bone are tracked with optical flow (forward-backward checked), re-matched
-// against frame 0 to stop drift, and each joint is placed by a robust
-// (Cauchy IRLS) local affine fit of the points around it ("track together").
+// against frame 0 (warped by each bone's rotation) to stop drift, and each
+// joint is placed by a robust (Cauchy IRLS) local affine fit of the points
+// around it ("track together"). Limbs that turn faster than the flow follows
+// are found by an articulated search (each bone turned about its parent
+// joint, scored by frame-0 appearance); fast whole-body motion by a coarse
+// template match before the flow (Best).
 // A joint whose neighbourhood points are lost (occluded) is hidden and carried
 // with its parent by the skeleton until its points are re-acquired.
 //
@@ -51,11 +55,39 @@ struct TrackOptions {
   /// Points whose forward-backward flow error exceeds this (work pixels) are lost.
   double fbThreshold = 1.5;
   /// Re-match lost and live points against frame 0 every N frames (LK from
-  /// frame 0 starting at the current estimate); 0 = mode default (Best 1, Fast 4).
+  /// frame 0, see warpedRematch, starting at the current estimate); 0 = mode
+  /// default (Best 1, Fast 4).
   int rematchInterval = 0;
   /// A re-matched point is accepted when it lands within this many work pixels
   /// of its prediction and passes the forward-backward check back to frame 0.
   double rematchRadius = 3.0;
+  /// Re-match against frame 0 warped per bone by the bone's current rotation
+  /// and scale (so turned limbs still match); false: plain frame 0.
+  bool warpedRematch = true;
+  /// Best only (measured worse with Fast's LK): before the flow, find the
+  /// whole character's shift from the previous frame by coarse masked
+  /// template matching (motions too fast for the flow).
+  bool coarseShift = true;
+  /// ... used only when at least this long (input pixels); smaller motions
+  /// are left to the flow.
+  double coarseShiftMin = 12;
+  /// Articulated search (both modes): turn each limb bone about its parent
+  /// joint over +-boneSearchRange degrees (steps of boneSearchStep), scored by
+  /// the frame-0 grey values of its points (mean absolute difference,
+  /// truncated at 40); adopt (with the subtree) when the cost falls below
+  /// boneSearchGain x the flow pose's cost.
+  bool boneSearch = true;
+  double boneSearchRange = 45;
+  double boneSearchStep = 3;
+  double boneSearchGain = 0.8;
+  /// ... and by at least this many grey levels (mean per point).
+  double boneSearchMinGain = 3;
+  /// Only bones whose child's subtree holds at most this fraction of the joints (limbs).
+  double boneSearchMaxSubtree = 0.34;
+  /// Only bones whose child joint lost points (live fraction below this) or
+  /// whose flow pose looks wrong (mean grey difference above boneSearchMinCost).
+  double boneSearchMaxFrac = 0.6;
+  double boneSearchMinCost = 10;
   /// A joint is hidden when the weight of its live neighbourhood points falls
   /// below this fraction of its frame-0 weight.
   double minVisibleFraction = 0.15;
@@ -71,6 +103,9 @@ struct TrackOptions {
   double maxBoneStretchPerFrame = 0.12;
   /// A bone's length stays within [1/maxBoneScale, maxBoneScale] x its frame-0 length.
   double maxBoneScale = 1.6;
+  /// Offline smoothing (frames, Gaussian sigma) applied by trackFrames; the
+  /// streaming SkeletonTracker does not smooth (call smoothTracks after).
+  double smoothSigma = 0;
 };
 
 /// One frame's result.
@@ -109,7 +144,13 @@ class SkeletonTracker {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Convenience: tracks a whole clip held in memory (frames[0] is frame 0).
+/// Offline temporal smoother over finished tracks (no lag: a centred
+/// Gaussian of sigmaFrames frames; frame 0 is kept exactly; neighbours whose
+/// visibility differs weigh less). sigmaFrames <= 0 does nothing.
+void smoothTracks(Tracks& tracks, double sigmaFrames);
+
+/// Convenience: tracks a whole clip held in memory (frames[0] is frame 0),
+/// then applies smoothTracks(options.smoothSigma).
 /// Returns Tracks with width/height from the frames, the given fps and the
 /// skeleton's joint names.
 Tracks trackFrames(const Skeleton& s, const std::vector<cv::Mat>& framesBgr, const cv::Mat& mask0,
