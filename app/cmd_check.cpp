@@ -42,6 +42,7 @@ void checkTracksAgainstSize(const std::string& file, const Tracks& t, int w, int
 
 int runCheck(const CheckArgs& a) {
   std::string text = readTextFile(a.file, 256u << 20);
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw inputError(a.file, "file is empty");
   bool isTracks = false;
   try {
     auto doc = nlohmann::json::parse(text);
@@ -57,6 +58,7 @@ int runCheck(const CheckArgs& a) {
     h = reader.info().height;
     frames = reader.info().frameCount;
     against = a.video;
+    if (!reader.info().warning.empty()) std::fprintf(stderr, "warning: %s: %s\n", a.video.c_str(), reader.info().warning.c_str());
   } else if (!a.image.empty()) {
     LoadedImage img = loadImage(a.image);
     w = img.bgra.cols;
@@ -90,6 +92,7 @@ int runCheck(const CheckArgs& a) {
     return 0;
   }
   Skeleton s = parseSkeletonJson(text, a.file);
+  for (const auto& w : skeletonWarnings(s)) std::fprintf(stderr, "warning: %s: %s\n", a.file.c_str(), w.c_str());
   if (w > 0) {
     if (std::string p = jointOutsideImage(s, w, h); !p.empty())
       throw inputError(a.file, p + " of " + against);

@@ -10,6 +10,7 @@
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "command.h"
@@ -78,6 +79,11 @@ int runMap(const MapArgs& a, Context& ctx) {
 
   const LoadedImage sketch = loadImage(a.sketch);
   const cv::Mat frame = readFirstFrame(a.frame);
+  for (const auto& [file, w, h] : {std::tuple{a.sketch, sketch.bgra.cols, sketch.bgra.rows},
+                                   std::tuple{a.frame, frame.cols, frame.rows}})
+    if (w < 16 || h < 16)
+      throw inputError(file, "the image is too small to map (" + std::to_string(w) + "x" + std::to_string(h) +
+                                 ", need at least 16x16)");
   const Skeleton video = readSkeleton(a.skeleton);
   if (std::string p = jointOutsideImage(video, frame.cols, frame.rows); !p.empty())
     throw inputError(a.skeleton, p + " of " + a.frame);

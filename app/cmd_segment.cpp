@@ -19,6 +19,8 @@
 namespace sketchanim::app {
 namespace {
 
+constexpr int kMinSide = 16;  // as animate: smaller images have no room for a shape
+
 struct SegmentArgs {
   std::string image, out, kind = "sketch", skeleton, video;
   int samples = 15;
@@ -48,6 +50,10 @@ int runSegment(const SegmentArgs& a, Context& ctx) {
   checkOutputPath(a.out, inputs);
 
   LoadedImage img = loadImage(a.image);
+  if (img.bgra.cols < kMinSide || img.bgra.rows < kMinSide)
+    throw inputError(a.image, "the image is too small to segment (" + std::to_string(img.bgra.cols) + "x" +
+                                  std::to_string(img.bgra.rows) + ", need at least " + std::to_string(kMinSide) +
+                                  "x" + std::to_string(kMinSide) + ")");
   SegmentResult res;
   if (a.kind == "frame") {
     Skeleton sk = readSkeleton(a.skeleton);

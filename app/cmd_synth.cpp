@@ -5,6 +5,7 @@
 // --contact-sheet PNG instead writes a picture of 6 cases (2 per kind).
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <opencv2/imgproc.hpp>
 #include <string>
 
@@ -137,12 +138,26 @@ Registrar reg("synth", "Write a synthetic case with ground truth (sketch, video,
                     std::fprintf(stderr, "error: synth needs --out DIR (or --contact-sheet PNG)\n");
                     return 2;
                   }
-                  fs::path dir(*out);
+                  std::string outDir = *out;
+                  while (outDir.size() > 1 && outDir.back() == '/') outDir.pop_back();
+                  fs::path dir(outDir);
                   std::error_code ec;
                   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
                     throw inputError(*out, "exists and is not a directory");
-                  fs::create_directories(dir, ec);
-                  if (ec) throw inputError(*out, "cannot create the folder: " + ec.message());
+                  // A new folder is made under a temporary name and renamed
+                  // when every file is written, so a failure (disk full)
+                  // leaves no half case behind; an existing folder gets each
+                  // file atomically.
+                  std::unique_ptr<AtomicOutput> staging;
+                  std::string target = dir.string();
+                  if (!fs::exists(dir, ec)) {
+                    if (dir.has_parent_path()) fs::create_directories(dir.parent_path(), ec);
+                    if (ec) throw inputError(*out, "cannot create the folder: " + ec.message());
+                    staging = std::make_unique<AtomicOutput>(dir.string());
+                    fs::create_directory(staging->tempPath(), ec);
+                    if (ec) throw inputError(*out, "cannot create the folder: " + ec.message());
+                    target = staging->tempPath();
+                  }
                   SynthOptions o;
                   o.seed = *seed;
                   o.kind = parseSynthKind(*kind);
@@ -164,7 +179,15 @@ Registrar reg("synth", "Write a synthetic case with ground truth (sketch, video,
                   } catch (const std::invalid_argument& e) {
                     throw InputError(std::string("synth: ") + e.what());
                   }
-                  writeSynthCase(dir.string(), c, ctx);
+                  try {
+                    writeSynthCase(target, c, ctx);
+                  } catch (const InputError& e) {
+                    // Name the folder the user asked for, not the temporary one.
+                    std::string m = e.what();
+                    if (staging && m.rfind(target, 0) == 0) m = dir.string() + m.substr(target.size());
+                    throw InputError(m);
+                  }
+                  if (staging) staging->commit();
                   ctx.info("wrote " + dir.string() + ": " + c.variant + " " + synthMotionName(c.motion) + ", " +
                            std::to_string(c.frames) + " frames " + std::to_string(c.width) + "x" +
                            std::to_string(c.height));

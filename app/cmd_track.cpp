@@ -28,6 +28,7 @@ int runTrack(const TrackArgs& a, Context& ctx) {
   options.mode = trackerModeFromString(a.tracker);
 
   Skeleton skel = readSkeleton(a.skeleton);
+  for (const auto& w : skeletonWarnings(skel)) ctx.warn(a.skeleton + ": " + w);
   VideoReader reader(a.video);
   const VideoInfo& info = reader.info();
   if (std::string p = jointOutsideImage(skel, info.width, info.height); !p.empty())
@@ -35,6 +36,9 @@ int runTrack(const TrackArgs& a, Context& ctx) {
   cv::Mat mask;
   if (!a.mask.empty()) mask = loadMask(a.mask, info.width, info.height);
 
+  if (info.frameCount == 1)
+    throw inputError(a.video, "has only 1 frame; there is no motion to track (need at least 2 frames)");
+  if (!info.warning.empty()) ctx.warn(a.video + ": " + info.warning);
   cv::Mat frame;
   if (!reader.read(frame)) throw inputError(a.video, "has no frames");
   SkeletonTracker tracker(skel, frame, mask, options);

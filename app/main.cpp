@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <string>
 #include <opencv2/core/utility.hpp>
 
 #include "command.h"
@@ -81,8 +82,25 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // Bad usage: one line (CLI11 would add "Run with --help ..." on a second).
+    std::string what = e.what();
+    if (argc > 1 && argv[1][0] != '-') {
+      bool known = false;
+      for (const auto& c : commands) known = known || c.name == argv[1];
+      if (!known) {
+        std::string names;
+        for (const auto& c : commands) names += (names.empty() ? "" : ", ") + c.name;
+        what = std::string("unknown command '") + argv[1] + "' (commands: " + names + ")";
+      }
+    }
+    for (char& ch : what)
+      if (ch == '\n' || ch == '\r') ch = ' ';
+    std::string help = "sketchanim --help";
+    for (auto& [sub, action] : actions)
+      if (sub->parsed()) help = "sketchanim " + sub->get_name() + " --help";
+    std::fprintf(stderr, "error: %s (see %s)\n", what.c_str(), help.c_str());
+    return 2;
   }
 
   for (auto& [sub, action] : actions) {

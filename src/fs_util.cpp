@@ -44,8 +44,11 @@ void checkOutputPath(const std::string& out, const std::vector<std::string>& inp
   }
   fs::path parent = fs::path(out).parent_path();
   std::error_code ec;
-  if (!parent.empty() && !fs::is_directory(parent, ec))
+  if (!parent.empty() && !fs::is_directory(parent, ec)) {
+    if (fs::exists(parent, ec))
+      throw inputError(out, "output folder " + parent.string() + " is not a folder (it is a file)");
     throw inputError(out, "output folder " + parent.string() + " does not exist");
+  }
 }
 
 namespace {

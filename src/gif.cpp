@@ -179,6 +179,17 @@ struct GifDecoder::Impl {
     if (width > maxSide || height > maxSide)
       fail("GIF is " + std::to_string(width) + "x" + std::to_string(height) + ", larger than the limit of " +
            std::to_string(maxSide) + " pixels per side");
+    // A frame's rectangle sizes its index buffer: a 65535x65535 frame on a
+    // 1x1 screen would allocate 4 GB (found by fuzz/fuzz_gif). Browsers clip
+    // frames to the screen; refuse any that are far larger than it.
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      const FrameRec& f = frames[k];
+      const std::size_t area = std::size_t(f.w) * std::size_t(f.h);
+      if (f.w > maxSide || f.h > maxSide || area > 4 * std::size_t(width) * std::size_t(height) + 65536)
+        fail("corrupt GIF (frame " + std::to_string(k) + " is " + std::to_string(f.w) + "x" + std::to_string(f.h) +
+             ", far larger than the " + std::to_string(width) + "x" + std::to_string(height) +
+             " screen; the limit is " + std::to_string(maxSide) + " pixels per side)");
+    }
     for (const auto& f : frames) delays.push_back(f.delayCs);
   }
 

@@ -1,10 +1,16 @@
 #include "sketchanim/image_io.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <array>
+#include <cctype>
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <vector>
@@ -37,6 +43,83 @@ std::uint32_t le32(const Bytes& b, std::size_t i) {
 }
 std::uint8_t u8(const Bytes& b, std::size_t i) { return std::uint8_t(b[i]); }
 
+/// CRC-32 (ISO 3309, as PNG uses it) of n bytes.
+std::uint32_t crc32(const char* data, std::size_t n) {
+  static const std::array<std::uint32_t, 256> table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) c = table[(c ^ std::uint8_t(data[i])) & 0xFF] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+/// Catches what the codec libraries print on stderr while decoding (libpng's
+/// "libpng error: ...", libjpeg's "Corrupt JPEG data: ..."), so that a bad file
+/// gives our one-line error instead of extra lines. The capture goes to a
+/// non-blocking pipe (never blocks, drops what does not fit) and is process
+/// wide, so decodes are serialised by a mutex.
+class StderrCapture {
+ public:
+  StderrCapture() : lock_(mutex()) {
+    int p[2];
+    if (::pipe2(p, O_CLOEXEC | O_NONBLOCK) != 0) return;
+    std::fflush(stderr);
+    saved_ = ::dup(STDERR_FILENO);
+    if (saved_ < 0 || ::dup2(p[1], STDERR_FILENO) < 0) {
+      ::close(p[0]);
+      ::close(p[1]);
+      if (saved_ >= 0) ::close(saved_);
+      saved_ = -1;
+      return;
+    }
+    ::close(p[1]);
+    read_ = p[0];
+  }
+  ~StderrCapture() { finish(); }
+  /// Restores stderr and returns what was printed (first line, trimmed).
+  std::string finish() {
+    if (saved_ >= 0) {
+      std::fflush(stderr);
+      ::dup2(saved_, STDERR_FILENO);
+      ::close(saved_);
+      saved_ = -1;
+      std::clearerr(stderr);
+      char buf[4096];
+      ssize_t k;
+      while ((k = ::read(read_, buf, sizeof buf)) > 0) text_.append(buf, std::size_t(k));
+      ::close(read_);
+      read_ = -1;
+    }
+    return text_;
+  }
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  int saved_ = -1;
+  int read_ = -1;
+  std::string text_;
+};
+
+/// The first line of a decoder's message, for "(libpng: ...)" in our error.
+std::string firstLine(std::string s) {
+  if (auto nl = s.find('\n'); nl != std::string::npos) s.resize(nl);
+  while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '.')) s.pop_back();
+  if (s.size() > 160) s = s.substr(0, 160) + "...";
+  for (char& c : s)
+    if (static_cast<unsigned char>(c) < 32) c = ' ';
+  return s;
+}
+
 ImageHeader parsePng(const std::string& path, const Bytes& b) {
   ImageHeader h{"png", 0, 0};
   if (b.size() < 8 + 8 + 13 + 4 || b.compare(12, 4, "IHDR") != 0)
@@ -53,6 +136,8 @@ ImageHeader parsePng(const std::string& path, const Bytes& b) {
     std::uint32_t len = be32(b, pos);
     if (len > 0x7fffffffu) throw inputError(path, "corrupt PNG (bad chunk length)");
     std::string type = b.substr(pos + 4, 4);
+    for (char& c : type)
+      if (!std::isalpha(static_cast<unsigned char>(c))) c = '?';
     if (pos + 12 + std::size_t(len) > b.size())
       throw inputError(path, "truncated PNG (chunk " + type + " at byte " + std::to_string(pos) +
                                  " runs past the end of the file)");
@@ -62,6 +147,25 @@ ImageHeader parsePng(const std::string& path, const Bytes& b) {
   }
   if (!sawData) throw inputError(path, "corrupt PNG (no image data)");
   return h;
+}
+
+/// Checks every chunk's CRC (after the structure and the limits were checked,
+/// so those messages come first); libpng would fail on a bad critical chunk
+/// anyway, but printing its own line.
+void checkPngChecksums(const std::string& path, const Bytes& b) {
+  std::size_t pos = 8;
+  while (pos + 12 <= b.size()) {
+    std::uint32_t len = be32(b, pos);
+    if (pos + 12 + std::size_t(len) > b.size()) return;
+    std::string type = b.substr(pos + 4, 4);
+    for (char& c : type)
+      if (!std::isalpha(static_cast<unsigned char>(c))) c = '?';
+    if (crc32(b.data() + pos + 4, 4 + std::size_t(len)) != be32(b, pos + 8 + std::size_t(len)))
+      throw inputError(path, "cannot decode the corrupt PNG (chunk " + type + " at byte " + std::to_string(pos) +
+                                 " fails its checksum)");
+    if (type == "IEND") return;
+    pos += 12 + std::size_t(len);
+  }
 }
 
 ImageHeader parseJpeg(const std::string& path, const Bytes& b) {
@@ -198,20 +302,45 @@ ImageHeader readImageHeader(const std::string& path) {
 }
 
 LoadedImage loadImage(const std::string& path, const ImageLimits& limits) {
-  Bytes b = readTextFile(path, kMaxImageFileBytes);
+  return loadImageFromMemory(readTextFile(path, kMaxImageFileBytes), path, limits);
+}
+
+LoadedImage loadImageFromMemory(std::string b, const std::string& path, const ImageLimits& limits) {
   ImageHeader h = parseHeader(path, b);
   checkLimits(path, h, limits);
+  if (h.format == "png") checkPngChecksums(path, b);
 
   cv::Mat buf(1, int(b.size()), CV_8UC1, b.data());
   // JPEG has no alpha: decode as colour so that EXIF orientation is applied.
   int flags = h.format == "jpeg" ? cv::IMREAD_COLOR : cv::IMREAD_UNCHANGED;
   cv::Mat img;
-  try {
-    img = cv::imdecode(buf, flags);
-  } catch (const cv::Exception& e) {
-    throw inputError(path, "cannot decode the " + h.format + " image (corrupt file)");
+  std::string said, all;
+  {
+    StderrCapture capture;
+    try {
+      img = cv::imdecode(buf, flags);
+    } catch (const cv::Exception&) {
+      img.release();
+    }
+    all = capture.finish();
+    said = firstLine(all);
   }
-  if (img.empty()) throw inputError(path, "cannot decode the " + h.format + " image (corrupt or truncated file)");
+  const std::string detail = said.empty() ? "" : ": " + said;
+  if (img.empty())
+    throw inputError(path, "cannot decode the " + h.format + " image (corrupt or truncated file" + detail + ")");
+  // libjpeg pads a damaged scan with grey and only warns; refuse it (but not
+  // the harmless "extraneous bytes before marker" that many cameras write).
+  if (h.format == "jpeg") {
+    for (std::size_t at = 0; at < all.size();) {
+      std::size_t nl = all.find('\n', at);
+      std::string line = firstLine(all.substr(at, nl == std::string::npos ? std::string::npos : nl - at));
+      at = nl == std::string::npos ? all.size() : nl + 1;
+      if (line.find("Premature end of JPEG") != std::string::npos)
+        throw inputError(path, "truncated JPEG (" + line + ")");
+      if (line.find("Corrupt JPEG data") != std::string::npos && line.find("extraneous bytes") == std::string::npos)
+        throw inputError(path, "corrupt JPEG (" + line + ")");
+    }
+  }
 
   if (img.depth() == CV_16U) {
     img.convertTo(img, CV_8U, 1.0 / 257.0);

@@ -59,6 +59,10 @@ std::string fmt(double v) {
 
 }  // namespace
 
+/// Coordinates beyond this many pixels from the origin are refused: no image
+/// is that large, and squaring them would overflow the geometry.
+constexpr double kMaxCoordinate = 1e6;
+
 std::string skeletonProblem(const Skeleton& s) {
   const int nj = s.jointCount(), nb = s.boneCount();
   if (static_cast<int>(s.names.size()) != nj)
@@ -67,6 +71,9 @@ std::string skeletonProblem(const Skeleton& s) {
   for (int j = 0; j < nj; ++j) {
     if (!std::isfinite(s.joints(j, 0)) || !std::isfinite(s.joints(j, 1)))
       return jointLabel(s, j) + " has a coordinate that is not a finite number";
+    if (std::abs(s.joints(j, 0)) > kMaxCoordinate || std::abs(s.joints(j, 1)) > kMaxCoordinate)
+      return jointLabel(s, j) + " at (" + fmt(s.joints(j, 0)) + ", " + fmt(s.joints(j, 1)) +
+             ") is beyond the coordinate limit of " + fmt(kMaxCoordinate) + " pixels";
   }
   {
     std::set<std::string> seen;
@@ -103,6 +110,18 @@ std::string skeletonProblem(const Skeleton& s) {
       return jointLabel(s, j) + " has a depth that is not a finite number";
   }
   return "";
+}
+
+std::vector<std::string> skeletonWarnings(const Skeleton& s, double minLength) {
+  std::vector<std::string> out;
+  for (int b = 0; b < s.boneCount(); ++b) {
+    const int a = s.bones(b, 0), c = s.bones(b, 1);
+    const double len = (s.joints.row(a) - s.joints.row(c)).norm();
+    if (len < minLength)
+      out.push_back(boneLabel(s, b) + " has zero length (" + jointLabel(s, a) + " and " + jointLabel(s, c) +
+                    " coincide); its direction is undefined");
+  }
+  return out;
 }
 
 std::string jointOutsideImage(const Skeleton& s, int width, int height) {
@@ -208,7 +227,9 @@ Skeleton parseSkeletonJson(const std::string& text, const std::string& source) {
 }
 
 Skeleton readSkeleton(const std::string& path) {
-  return parseSkeletonJson(readTextFile(path, 16u << 20), path);
+  std::string text = readTextFile(path, 16u << 20);
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw inputError(path, "file is empty");
+  return parseSkeletonJson(text, path);
 }
 
 std::string skeletonToJson(const Skeleton& s) {

@@ -106,7 +106,11 @@ Tracks parseTracksJson(const std::string& text, const std::string& source) {
   return detail::parseJsonInput(text, source, tracksFromJson);
 }
 
-Tracks readTracks(const std::string& path) { return parseTracksJson(readTextFile(path), path); }
+Tracks readTracks(const std::string& path) {
+  std::string text = readTextFile(path);
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw inputError(path, "file is empty");
+  return parseTracksJson(text, path);
+}
 
 std::string tracksToJson(const Tracks& t) {
   // Written by hand: one line per frame keeps large files readable and fast.

@@ -155,23 +155,41 @@ struct VideoReader::Impl {
       return;
     }
     int n = 0;
+    // Frame intervals (ms), to notice a variable frame rate: the stages take
+    // frames as evenly spaced, so such a video plays at a changed speed.
+    double prevMs = -1, minStep = 1e300, maxStep = 0;
     try {
       while (cap.grab()) {
         if (++n > limits.maxFrames)
           throw inputError(path, "video has more than " + std::to_string(limits.maxFrames) + " frames (the limit)");
+        double ms = cap.get(cv::CAP_PROP_POS_MSEC);
+        if (std::isfinite(ms) && prevMs >= 0 && ms > prevMs) {
+          minStep = std::min(minStep, ms - prevMs);
+          maxStep = std::max(maxStep, ms - prevMs);
+        }
+        if (std::isfinite(ms)) prevMs = ms;
       }
     } catch (const cv::Exception&) {
       // Count what could be decoded.
     }
+    if (maxStep > 0 && maxStep > 1.5 * minStep && maxStep - minStep > 5) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "variable frame rate (frames %.0f to %.0f ms apart); frames are used as evenly spaced at %.3g fps",
+                    minStep, maxStep, info.fps);
+      info.warning = buf;
+    }
     if (n == 0) throw inputError(path, "video has no frames that can be decoded (empty, corrupt or truncated)");
     info.frameCount = n;
     if (meta > 0 && std::llround(meta) != n) {
-      info.warning = "the header says " + std::to_string(std::llround(meta)) + " frames but " + std::to_string(n) +
+      if (!info.warning.empty()) info.warning += "; ";
+      info.warning += "the header says " + std::to_string(std::llround(meta)) + " frames but " + std::to_string(n) +
                      " can be decoded";
       // MP4/MOV sample tables give the exact count: far fewer decodable
       // frames means the file was cut off.
       if ((info.format == "mp4" || info.format == "mov" || info.format == "m4v") && n < meta / 2)
-        throw inputError(path, "truncated or corrupt video (" + info.warning + ")");
+        throw inputError(path, "truncated or corrupt video (the header says " + std::to_string(std::llround(meta)) +
+                                   " frames but " + std::to_string(n) + " can be decoded)");
     }
     openCapture();
   }
@@ -381,11 +399,19 @@ class FfmpegProcess {
     }
   }
 
-  /// Closes the input and waits; throws when ffmpeg failed.
+  /// Closes the input and waits; throws when ffmpeg failed. ffmpeg (5.1)
+  /// exits 0 even when it could not write its output ("Error writing trailer
+  /// ...: File too large"), so any line in its log (it runs at -loglevel
+  /// error) counts as a failure too.
   void finish() {
     int status = finishQuietly();
-    if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0))
-      throw inputError(outPath_, "ffmpeg failed to encode the video" + lastLogLine());
+    std::string last = lastLogLine();
+    if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0) || !last.empty()) {
+      bool full = last.find("File too large") != std::string::npos || last.find("No space") != std::string::npos ||
+                  last.find("Disk quota") != std::string::npos;
+      throw inputError(outPath_, std::string(full ? "write failed (disk full?)" : "ffmpeg failed to encode the video") +
+                                     last);
+    }
   }
 
  private:

@@ -44,6 +44,10 @@ ImageHeader readImageHeader(const std::string& path);
 /// more refuse it themselves).
 LoadedImage loadImage(const std::string& path, const ImageLimits& limits = {});
 
+/// loadImage on the bytes of a file already in memory; name is the file name
+/// used in messages ("<name>: <problem>").
+LoadedImage loadImageFromMemory(std::string bytes, const std::string& name, const ImageLimits& limits = {});
+
 /// Reads an image as a single-channel 8-bit mask (CV_8UC1, 255 inside, 0
 /// outside) and checks it is width x height when those are > 0. A pixel is
 /// inside when its grey level times its alpha (0..1) is > 127, so white on

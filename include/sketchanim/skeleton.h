@@ -30,6 +30,12 @@ struct Skeleton {
 /// bones; connected; acyclic.
 std::string skeletonProblem(const Skeleton& s);
 
+/// Degenerate but valid geometry, one message per problem: bones shorter than
+/// minLength pixels (their direction, hence every angle computed from them,
+/// is undefined), e.g. "bone 3 (2-5) has zero length (joints 2 and 5 coincide)".
+/// Precondition: skeletonProblem(s) is empty.
+std::vector<std::string> skeletonWarnings(const Skeleton& s, double minLength = 1e-6);
+
 /// First joint outside [0,width] x [0,height], as a message, or "".
 std::string jointOutsideImage(const Skeleton& s, int width, int height);
 
