@@ -25,6 +25,7 @@ int ReaderSource::width() const { return impl_->reader.info().width; }
 int ReaderSource::height() const { return impl_->reader.info().height; }
 double ReaderSource::fps() const { return impl_->reader.info().fps; }
 int ReaderSource::frameCount() const { return impl_->reader.info().frameCount; }
+const std::string& ReaderSource::warning() const { return impl_->reader.info().warning; }
 
 bool parseColour(const std::string& text, cv::Scalar& bgra) {
   std::string t;

@@ -35,6 +35,8 @@ class ReaderSource : public FrameSource {
   int height() const override;
   double fps() const override;
   int frameCount() const override;
+  /// The reader's note about the file (e.g. a variable frame rate), or "".
+  const std::string& warning() const;
 
  private:
   struct Impl;

@@ -46,6 +46,9 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   }
 
   ReaderSource video(a.video);
+  if (video.frameCount() < 2)
+    throw inputError(a.video, "has only 1 frame; there is no motion to animate (need at least 2 frames)");
+  if (!video.warning().empty()) ctx.warn(a.video + ": " + video.warning());
   if (std::string p = jointOutsideImage(in.videoSkeleton, video.width(), video.height()); !p.empty())
     throw inputError(a.skeleton, p + " of " + a.video);
   if (!a.videoMask.empty()) in.videoMask = loadMask(a.videoMask, video.width(), video.height());

@@ -340,12 +340,23 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     r.jointDepth = jointDepth(order, hidden, overrides);
     Eigen::VectorXd bz = boneDepth(input.videoSkeleton, order, r.jointDepth);
     r.vertexDepth = vertexDepth(r.weights, bz);
+    // Joints hidden for more than half the clip: one warning each, or one
+    // summary line when there are many (a 500-joint skeleton).
+    std::vector<std::string> longHidden;
     for (int j = 0; j < input.videoSkeleton.jointCount(); ++j) {
       int hiddenFrames = 0;
       for (int f = 0; f < videoFrames; ++f) hiddenFrames += r.tracks.visible[f][j] ? 0 : 1;
       if (hiddenFrames * 2 > videoFrames)
-        r.warnings.push_back("joint " + std::to_string(j) + " (" + input.videoSkeleton.names[j] + ") is hidden in " +
+        longHidden.push_back("joint " + std::to_string(j) + " (" + input.videoSkeleton.names[j] + ") is hidden in " +
                              std::to_string(hiddenFrames) + " of " + std::to_string(videoFrames) + " frames");
+    }
+    constexpr std::size_t kMaxListed = 6;
+    if (longHidden.size() <= kMaxListed) {
+      r.warnings.insert(r.warnings.end(), longHidden.begin(), longHidden.end());
+    } else {
+      r.warnings.push_back(std::to_string(longHidden.size()) + " of " +
+                           std::to_string(input.videoSkeleton.jointCount()) +
+                           " joints are hidden in more than half of the frames, e.g. " + longHidden.front());
     }
   }
 

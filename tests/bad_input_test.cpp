@@ -634,7 +634,7 @@ TEST(BadInput, OneFrameVideoTrack) {
 // Expected: the same refusal as `track` ("has only 1 frame; there is no motion
 // to transfer"). The fix belongs in app/animate_run.cpp / cmd_animate.cpp
 // (owned by the lead): refuse when ReaderSource's frame count is < 2.
-TEST(BadInput, DISABLED_OneFrameVideoAnimate) {
+TEST(BadInput, OneFrameVideoAnimate) {
   Case c;
   std::string p = c.in("still.gif", gifBytes({cv::imread(inputs().frame)}, c.dir));
   refused(c, {"animate", "--sketch", inputs().sketch, "--video", p, "--skeleton", inputs().skeleton, "--out",
