@@ -11,6 +11,7 @@
 #include <map>
 #include <sstream>
 
+#include "bench_shapes.h"
 #include "sketchanim/bbw.h"
 #include "sketchanim/mesh.h"
 
@@ -144,27 +145,14 @@ const SizedCase& sizedCase(int targetVertices) {
   auto it = cache.find(targetVertices);
   if (it != cache.end()) return it->second;
   SizedCase& c = cache[targetVertices];
-  const int lobes = 7;
-  const double cx = 500, cy = 500, R = 300;
-  c.skeleton.joints.resize(1 + 2 * lobes, 2);
-  c.skeleton.bones.resize(2 * lobes, 2);
-  c.skeleton.joints.row(0) << cx, cy;
-  for (int k = 0; k < lobes; ++k) {
-    const double t = 2 * M_PI * k / lobes;
-    c.skeleton.joints.row(1 + k) << cx + 0.45 * R * std::cos(t), cy + 0.45 * R * std::sin(t);
-    c.skeleton.joints.row(1 + lobes + k) << cx + 0.9 * R * std::cos(t), cy + 0.9 * R * std::sin(t);
-    c.skeleton.bones.row(k) << 0, 1 + k;
-    c.skeleton.bones.row(lobes + k) << 1 + k, 1 + lobes + k;
-  }
+  const sketchanim::Skeleton star = sketchanim::bench::lobedSkeleton();
+  c.skeleton.joints = star.joints;
+  c.skeleton.bones = star.bones;
   sketchanim::MeshOptions mo;
   mo.spacing = std::sqrt(190000.0 / targetVertices);  // area ~ 1.9e5 px^2, then refined
   for (int round = 0; round < 4; ++round) {
     const int n = static_cast<int>(3400 / mo.spacing);  // boundary points ~ spacing apart (perimeter ~3400 px)
-    Eigen::MatrixX2d boundary(n, 2);
-    for (int i = 0; i < n; ++i) {
-      const double t = 2 * M_PI * i / n, r = R * (0.62 + 0.38 * std::cos(lobes * t));
-      boundary.row(i) << cx + r * std::cos(t), cy + r * std::sin(t);
-    }
+    const Eigen::MatrixX2d boundary = sketchanim::bench::lobedBoundary(n);
     sketchanim::MeshResult m = sketchanim::buildMesh(boundary, c.skeleton, mo);
     if (m.status == sketchanim::MeshResult::Status::Error) {
       c.error = "buildMesh: " + m.message;

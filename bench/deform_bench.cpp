@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "bench_shapes.h"
 #include "sketchanim/bbw.h"
 #include "sketchanim/lbs.h"
 #include "sketchanim/mesh.h"
@@ -136,23 +137,10 @@ struct SketchScene {
 const SketchScene& sketchScene() {
   static SketchScene sc = [] {
     SketchScene c;
-    const int n = 420, lobes = 7;
-    const double cx = 500, cy = 500, R = 300;
-    Eigen::MatrixX2d boundary(n, 2);
-    for (int i = 0; i < n; ++i) {
-      const double t = 2 * M_PI * i / n, r = R * (0.62 + 0.38 * std::cos(lobes * t));
-      boundary.row(i) << cx + r * std::cos(t), cy + r * std::sin(t);  // positive shoelace area
-    }
-    c.skeleton.joints.resize(1 + 2 * lobes, 2);
-    c.skeleton.bones.resize(2 * lobes, 2);
-    c.skeleton.joints.row(0) << cx, cy;
-    for (int k = 0; k < lobes; ++k) {
-      const double t = 2 * M_PI * k / lobes;
-      c.skeleton.joints.row(1 + k) << cx + 0.45 * R * std::cos(t), cy + 0.45 * R * std::sin(t);
-      c.skeleton.joints.row(1 + lobes + k) << cx + 0.9 * R * std::cos(t), cy + 0.9 * R * std::sin(t);
-      c.skeleton.bones.row(k) << 0, 1 + k;
-      c.skeleton.bones.row(lobes + k) << 1 + k, 1 + lobes + k;
-    }
+    const Eigen::MatrixX2d boundary = sketchanim::bench::lobedBoundary(420);
+    const sketchanim::Skeleton star = sketchanim::bench::lobedSkeleton();
+    c.skeleton.joints = star.joints;
+    c.skeleton.bones = star.bones;
     sketchanim::MeshOptions mo;
     mo.spacing = 9.3;  // ~2,000 vertices (reported as a counter)
     const sketchanim::MeshResult m = sketchanim::buildMesh(boundary, c.skeleton, mo);
@@ -172,7 +160,7 @@ const SketchScene& sketchScene() {
     // Texture: paper-white outside (alpha 0), a coloured body with stripes and a dark outline.
     cv::Mat tex(1000, 1000, CV_8UC4, cv::Scalar(255, 255, 255, 0));
     std::vector<cv::Point> poly;
-    for (int i = 0; i < n; ++i)
+    for (Eigen::Index i = 0; i < boundary.rows(); ++i)
       poly.emplace_back(static_cast<int>(std::lround(boundary(i, 0))), static_cast<int>(std::lround(boundary(i, 1))));
     cv::Mat mask(1000, 1000, CV_8U, cv::Scalar(0));
     cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(255), cv::LINE_AA);
@@ -185,6 +173,7 @@ const SketchScene& sketchScene() {
     cv::min(ch[3], mask, ch[3]);
     cv::merge(ch, tex);
     c.texture = sketchanim::prepareTexture(tex);
+    const int lobes = sketchanim::bench::kLobes;
     c.boneDepth.resize(2 * lobes);
     for (int k = 0; k < 2 * lobes; ++k) c.boneDepth(k) = (k % lobes) % 3 == 2 ? -1.0 - k / lobes : 1.0 + k / lobes;
     c.ok = true;

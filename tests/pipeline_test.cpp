@@ -50,11 +50,16 @@ struct PipelineRun {
   int width = 0, height = 0;
 };
 
-PipelineRun runPipeline(const SynthCase& c, int threads = 2) {
+PipelineInput inputOf(const SynthCase& c) {
   PipelineInput in;
   in.sketch = c.sketch;
   in.sketchHasAlpha = c.sketchTransparent;
   in.videoSkeleton = c.videoSkeleton;
+  return in;
+}
+
+PipelineRun runPipeline(const SynthCase& c, int threads = 2) {
+  PipelineInput in = inputOf(c);
   MemoryFrameSource src(framesOf(c), c.fps);
   PipelineOptions opt;
   opt.size = 160;
@@ -124,10 +129,7 @@ TEST(Pipeline, AFailingSinkStopsTheRunCleanly) {
   // The sink throws (e.g. the disk is full) while the second render thread
   // is ahead: the error reaches the caller and the thread is joined.
   SynthCase c = smallCase();
-  PipelineInput in;
-  in.sketch = c.sketch;
-  in.sketchHasAlpha = c.sketchTransparent;
-  in.videoSkeleton = c.videoSkeleton;
+  PipelineInput in = inputOf(c);
   MemoryFrameSource src(framesOf(c), c.fps);
   PipelineOptions opt;
   opt.size = 96;
