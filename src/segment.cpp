@@ -591,7 +591,9 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
     far &= ~bones;
     if (cv::countNonZero(far & bin) > 0) {
       gc.setTo(cv::GC_BGD, far);
-      cv::grabCut(bgr, gc, cv::Rect(), bgdModel, fgdModel, std::max(1, iterations), cv::GC_INIT_WITH_MASK);
+      // Resume from the first cut's colour models (no k-means start): one
+      // more iteration is enough once the far pixels are fixed.
+      cv::grabCut(bgr, gc, cv::Rect(), bgdModel, fgdModel, 1, cv::GC_EVAL);
       bin = (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD);
     }
   }
