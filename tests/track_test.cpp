@@ -154,20 +154,31 @@ TEST_P(TrackModes, ConstantVelocityTranslation) {
     for (int j = 0; j < 3; ++j) EXPECT_TRUE(t.visible[f][j]);
 }
 
+// The character's arm turned about the neck by anglesRad[f] in frame f (the
+// body stays), with the true joint positions of every frame.
+struct ArmClip {
+  std::vector<cv::Mat> frames;
+  std::vector<Eigen::MatrixX2d> truth;
+};
+ArmClip turningArm(const Character& c, const std::vector<double>& anglesRad) {
+  const cv::Point2d neck(60, 50);
+  ArmClip clip;
+  for (double angle : anglesRad) {
+    cv::Mat still = rigid(0, {}, {}), turn = rigid(angle, neck, {});
+    clip.frames.push_back(composite(c.bg, {c.body, c.arm}, {still, turn}));
+    Eigen::MatrixX2d p = c.skel.joints;
+    p.row(2) = apply(turn, c.skel.joints.row(2).transpose()).transpose();
+    clip.truth.push_back(p);
+  }
+  return clip;
+}
+
 TEST_P(TrackModes, RotatingLimb) {
   // The arm turns about the neck by up to 50 degrees; the body stays.
   Character c = makeCharacter();
-  const cv::Point2d neck(60, 50);
-  std::vector<cv::Mat> frames;
-  std::vector<Eigen::MatrixX2d> truth;
-  for (int f = 0; f < 25; ++f) {
-    double angle = -50.0 * M_PI / 180.0 * f / 24.0;  // negative: hand goes up on screen
-    cv::Mat still = rigid(0, {}, {}), turn = rigid(angle, neck, {});
-    frames.push_back(composite(c.bg, {c.body, c.arm}, {still, turn}));
-    Eigen::MatrixX2d p = c.skel.joints;
-    p.row(2) = apply(turn, c.skel.joints.row(2).transpose()).transpose();
-    truth.push_back(p);
-  }
+  std::vector<double> angles;
+  for (int f = 0; f < 25; ++f) angles.push_back(-50.0 * M_PI / 180.0 * f / 24.0);  // negative: hand goes up
+  auto [frames, truth] = turningArm(c, angles);
   TrackOptions o;
   o.mode = GetParam();
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
@@ -235,17 +246,9 @@ TEST_P(TrackModes, LimbTurningFasterThanTheFlow) {
   // The arm swings 100 degrees in 4 frames (the hand moves ~30 px a frame):
   // the bone search about the neck has to find it.
   Character c = makeCharacter();
-  const cv::Point2d neck(60, 50);
-  std::vector<cv::Mat> frames;
-  std::vector<Eigen::MatrixX2d> truth;
-  for (int f = 0; f < 8; ++f) {
-    double angle = -25.0 * M_PI / 180.0 * std::min(f, 4);
-    cv::Mat still = rigid(0, {}, {}), turn = rigid(angle, neck, {});
-    frames.push_back(composite(c.bg, {c.body, c.arm}, {still, turn}));
-    Eigen::MatrixX2d p = c.skel.joints;
-    p.row(2) = apply(turn, c.skel.joints.row(2).transpose()).transpose();
-    truth.push_back(p);
-  }
+  std::vector<double> angles;
+  for (int f = 0; f < 8; ++f) angles.push_back(-25.0 * M_PI / 180.0 * std::min(f, 4));
+  auto [frames, truth] = turningArm(c, angles);
   TrackOptions o;
   o.mode = GetParam();
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
