@@ -40,7 +40,7 @@ find_package(CGAL REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(Threads REQUIRED)
 
 # The library: every stage in src/ (one header per stage in include/sketchanim/).
@@ -54,7 +54,21 @@ target_compile_definitions(sketchanim_core PUBLIC SKETCHANIM_VERSION="${PROJECT_
 
 # The executable: app/main.cpp plus one app/cmd_*.cpp per subcommand.
 file(GLOB SKETCHANIM_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/app/*.cpp)
-add_executable(sketchanim ${SKETCHANIM_APP_SOURCES})
+# The studio's page (web/*), embedded in the binary as generated C++.
+file(GLOB_RECURSE SKETCHANIM_WEB_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/*)
+list(FILTER SKETCHANIM_WEB_FILES EXCLUDE REGEX "(~|\\.swp|\\.tmp)$")
+list(SORT SKETCHANIM_WEB_FILES)
+set(SKETCHANIM_WEB_CPP ${CMAKE_BINARY_DIR}/generated/web_assets.cpp)
+string(REPLACE ";" "|" SKETCHANIM_WEB_FILE_ARG "${SKETCHANIM_WEB_FILES}")
+add_custom_command(
+  OUTPUT ${SKETCHANIM_WEB_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${SKETCHANIM_WEB_CPP} "-DFILES=${SKETCHANIM_WEB_FILE_ARG}"
+          -DROOT=${PROJECT_SOURCE_DIR}/web -P ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
+  DEPENDS ${SKETCHANIM_WEB_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
+  COMMENT "Embedding the studio page (web/)"
+  VERBATIM)
+add_executable(sketchanim ${SKETCHANIM_APP_SOURCES} ${SKETCHANIM_WEB_CPP})
+target_include_directories(sketchanim PRIVATE ${PROJECT_SOURCE_DIR}/app)
 target_compile_options(sketchanim PRIVATE -Wall -Wextra)
 target_link_libraries(sketchanim PRIVATE sketchanim_core CLI11::CLI11)
 if(HTTPLIB_FOUND)

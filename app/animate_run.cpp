@@ -2,8 +2,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <cmath>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "sketchanim/depth.h"
 #include "sketchanim/error.h"
 #include "sketchanim/fs_util.h"
 #include "sketchanim/image_io.h"
@@ -15,16 +18,33 @@ namespace fs = std::filesystem;
 
 struct ReaderSource::Impl {
   VideoReader reader;
-  explicit Impl(const std::string& p) : reader(p) {}
+  int start;
+  Impl(const std::string& p, int s) : reader(p), start(s) {}
+  void skip() {
+    cv::Mat frame;
+    for (int i = 0; i < start; ++i)
+      if (!reader.read(frame))
+        throw inputError(reader.path(), "has only " + std::to_string(i) + " frames; cannot start at frame " +
+                                            std::to_string(start));
+  }
 };
-ReaderSource::ReaderSource(const std::string& path) : impl_(std::make_unique<Impl>(path)) {}
+ReaderSource::ReaderSource(const std::string& path, int start) : impl_(std::make_unique<Impl>(path, start)) {
+  if (start < 0) throw inputError(path, "the start frame must be 0 or more");
+  if (start > 0 && start >= impl_->reader.info().frameCount)
+    throw inputError(path, "has " + std::to_string(impl_->reader.info().frameCount) +
+                               " frames; cannot start at frame " + std::to_string(start));
+  impl_->skip();
+}
 ReaderSource::~ReaderSource() = default;
 bool ReaderSource::read(cv::Mat& bgr) { return impl_->reader.read(bgr); }
-void ReaderSource::rewind() { impl_->reader.rewind(); }
+void ReaderSource::rewind() {
+  impl_->reader.rewind();
+  impl_->skip();
+}
 int ReaderSource::width() const { return impl_->reader.info().width; }
 int ReaderSource::height() const { return impl_->reader.info().height; }
 double ReaderSource::fps() const { return impl_->reader.info().fps; }
-int ReaderSource::frameCount() const { return impl_->reader.info().frameCount; }
+int ReaderSource::frameCount() const { return impl_->reader.info().frameCount - impl_->start; }
 const std::string& ReaderSource::warning() const { return impl_->reader.info().warning; }
 
 bool parseColour(const std::string& text, cv::Scalar& bgra) {
@@ -123,6 +143,75 @@ void writeDebug(const std::string& dir, const PipelineInput& input, const Pipeli
   }
 }
 
+double round4(double v) { return std::round(v * 1e4) / 1e4; }
+
+nlohmann::json affineJson(const Eigen::Matrix<double, 2, 3>& m) {
+  return {round4(m(0, 0)), round4(m(0, 1)), round4(m(0, 2)), round4(m(1, 0)), round4(m(1, 1)), round4(m(1, 2))};
+}
+
+nlohmann::json pointsJson(const Eigen::MatrixX2d& p) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int i = 0; i < p.rows(); ++i) a.push_back({round4(p(i, 0)), round4(p(i, 1))});
+  return a;
+}
+
+// The studio's real-time preview (format: docs/studio-api.md, "preview.json").
+void writePreview(const std::string& dir, const PipelineInput& input, const PipelineResult& r,
+                  const PipelineOptions& options) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir)) throw inputError(dir, "cannot create the preview folder");
+  auto p = [&](const std::string& name) { return (fs::path(dir) / name).string(); };
+  const Skeleton& topology = r.sketchSkeleton;
+  const TreeOrder order = bfsOrder(topology, r.root);
+  nlohmann::json j;
+  j["version"] = 1;
+  j["output"] = {{"width", r.outputWidth}, {"height", r.outputHeight}, {"fps", r.outputFps},
+                 {"frames", r.outputFrames}};
+  j["view"] = affineJson(r.view);
+  j["texture"] = {{"width", input.sketch.cols}, {"height", input.sketch.rows}};
+  j["vertices"] = pointsJson(r.mesh.V);
+  nlohmann::json faces = nlohmann::json::array();
+  for (int f = 0; f < r.mesh.F.rows(); ++f) faces.push_back({r.mesh.F(f, 0), r.mesh.F(f, 1), r.mesh.F(f, 2)});
+  j["faces"] = std::move(faces);
+  j["joints"] = topology.names;
+  nlohmann::json bones = nlohmann::json::array();
+  for (int b = 0; b < topology.bones.rows(); ++b) {
+    int child = topology.bones(b, 1), parent = topology.bones(b, 0);
+    if (order.parent[child] != parent) std::swap(child, parent);
+    bones.push_back({parent, child});
+  }
+  j["bones"] = std::move(bones);
+  nlohmann::json weights = nlohmann::json::array();
+  for (int v = 0; v < r.weights.rows(); ++v) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int b = 0; b < r.weights.cols(); ++b) row.push_back(round4(r.weights(v, b)));
+    weights.push_back(std::move(row));
+  }
+  j["weights"] = std::move(weights);
+  j["jointDepth"] = std::vector<double>(r.jointDepth.data(), r.jointDepth.data() + r.jointDepth.size());
+  j["boneLimbJoints"] = boneLimbJoints(topology, order);
+  nlohmann::json transforms = nlohmann::json::array(), poses = nlohmann::json::array();
+  for (const auto& pose : r.sketchPoses) {
+    nlohmann::json frame = nlohmann::json::array();
+    for (const auto& t : boneTransforms(r.restSkeleton.joints, pose, topology.bones, order, options.boneScale))
+      frame.push_back(affineJson(t));
+    transforms.push_back(std::move(frame));
+    poses.push_back(pointsJson(pose));
+  }
+  j["boneTransforms"] = std::move(transforms);
+  j["poses"] = std::move(poses);
+  nlohmann::json trackPositions = nlohmann::json::array();
+  for (const auto& frame : r.tracks.positions) trackPositions.push_back(pointsJson(frame));
+  j["tracks"] = {{"positions", std::move(trackPositions)}, {"visible", r.tracks.visible}};
+
+  writePng(p("texture.png"), maskedTexture(input.sketch, r.sketchMask));
+  writeSkeleton(p("sketch_skeleton.json"), r.restSkeleton);
+  writeSkeleton(p("video_skeleton.json"), input.videoSkeleton);
+  writeTracks(p("tracks.json"), r.tracks);
+  writeTextFileAtomic(p("preview.json"), j.dump());
+}
+
 }  // namespace
 
 PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, PipelineOptions options,
@@ -150,6 +239,7 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
   ctx.endProgress();
   for (const auto& w : r.warnings) ctx.warn(w);
   if (!files.report.empty()) writeTextFileAtomic(files.report, pipelineReportJson(r));
+  if (!files.previewDir.empty()) writePreview(files.previewDir, input, r, options);
   if (!files.debugDir.empty()) writeDebug(files.debugDir, input, r, sheet, files.videoPath, ctx);
   if (!files.contactSheet.empty()) writePng(files.contactSheet, contactSheet(sheet, 6, 200));
   for (const auto& out : files.outs)

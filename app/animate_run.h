@@ -15,6 +15,9 @@ struct AnimateFiles {
   std::string debugDir;  ///< --debug (empty: none)
   std::string videoPath; ///< for the tracked-skeleton debug video (empty: skip)
   std::string contactSheet;  ///< a contact sheet PNG of output frames (empty: none)
+  /// --preview: the studio's real-time preview data (preview.json, texture.png)
+  /// and the skeletons and tracks as files (empty: none). Format: docs/studio-api.md.
+  std::string previewDir;
   bool backgroundGiven = false;
 };
 
@@ -27,7 +30,9 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
 /// A FrameSource over a VideoReader.
 class ReaderSource : public FrameSource {
  public:
-  explicit ReaderSource(const std::string& path);
+  /// start: frames before it are skipped (the skeleton was drawn on frame
+  /// `start`, which becomes frame 0); refused when the video is not longer.
+  explicit ReaderSource(const std::string& path, int start = 0);
   ~ReaderSource() override;
   bool read(cv::Mat& bgr) override;
   void rewind() override;

@@ -12,9 +12,12 @@
 
 namespace sketchanim::app {
 namespace {
+namespace fs = std::filesystem;
 
 struct AnimateArgs {
-  std::string sketch, video, skeleton, out, sketchMask, videoMask, sketchSkeleton, background, report, debug;
+  std::string sketch, video, skeleton, sketchMask, videoMask, sketchSkeleton, background, report, debug, preview;
+  std::vector<std::string> outs;
+  int start = 0;
   std::string tracker = "best";
   std::string scaleBones = "on";
   int size = 0;
@@ -23,9 +26,15 @@ struct AnimateArgs {
 
 int runAnimate(const AnimateArgs& a, Context& ctx) {
   std::vector<std::string> inputs{a.sketch, a.video, a.skeleton, a.sketchMask, a.videoMask, a.sketchSkeleton};
-  checkOutputPath(a.out, inputs);
+  for (const auto& out : a.outs) {
+    checkOutputPath(out, inputs);
+    videoFormatFromPath(out);  // refuses an unknown extension before any work
+  }
+  for (std::size_t i = 0; i < a.outs.size(); ++i)
+    for (std::size_t k = 0; k < i; ++k)
+      if (fs::weakly_canonical(a.outs[i]) == fs::weakly_canonical(a.outs[k]))
+        throw inputError(a.outs[i], "is given twice as --out");
   if (!a.report.empty()) checkOutputPath(a.report, inputs);
-  videoFormatFromPath(a.out);  // refuses an unknown extension before any work
 
   PipelineInput in;
   LoadedImage sketch = loadImage(a.sketch);
@@ -45,7 +54,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
     in.sketchSkeleton = ks;
   }
 
-  ReaderSource video(a.video);
+  ReaderSource video(a.video, a.start);
   if (video.frameCount() < 2)
     throw inputError(a.video, "has only 1 frame; there is no motion to animate (need at least 2 frames)");
   if (!video.warning().empty()) ctx.warn(a.video + ": " + video.warning());
@@ -59,7 +68,8 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   opt.size = a.size;
   opt.fps = a.fps;
   AnimateFiles files;
-  files.outs = {a.out};
+  files.outs = a.outs;
+  files.previewDir = a.preview;
   files.report = a.report;
   files.debugDir = a.debug;
   files.videoPath = a.video;
@@ -96,9 +106,15 @@ Registrar reg("animate", "Animate a sketch with the motion of a video (the whole
                 sub.add_option("--video", a->video, "The driving video (MP4/MOV/WebM/AVI/GIF or a folder of frames)")
                     ->required();
                 sub.add_option("--skeleton", a->skeleton, "Skeleton JSON drawn on the video's first frame")->required();
-                sub.add_option("--out", a->out,
-                               "Output: .mp4 (H.264), .gif, .webm (VP9 with alpha), or a folder for PNG frames")
-                    ->required();
+                sub.add_option("--out", a->outs,
+                               "Output: .mp4 (H.264), .gif, .webm (VP9 with alpha), or a folder for PNG frames; "
+                               "repeat for several formats (rendered once)")
+                    ->required()
+                    ->take_all()
+                    ->allow_extra_args(false);
+                sub.add_option("--start", a->start,
+                               "The frame the skeleton was drawn on (default 0); the animation starts there")
+                    ->check(CLI::NonNegativeNumber);
                 sub.add_option("--sketch-mask", a->sketchMask, "Mask of the sketch (255 inside); skips segmentation");
                 sub.add_option("--video-mask", a->videoMask, "Mask of the video's first frame (255 inside)");
                 sub.add_option("--sketch-skeleton", a->sketchSkeleton, "Sketch skeleton JSON; skips mapping");
@@ -115,6 +131,9 @@ Registrar reg("animate", "Animate a sketch with the motion of a video (the whole
                     ->check(CLI::IsMember({"on", "off"}));
                 sub.add_option("--report", a->report, "Write a JSON report: stage timings (ms), sizes, warnings, quality");
                 sub.add_option("--debug", a->debug, "Write every intermediate file and overlay picture to this folder");
+                sub.add_option("--preview", a->preview,
+                               "Write the studio's real-time preview data to this folder (preview.json, texture.png, "
+                               "tracks, skeletons)");
                 return [a, &ctx] { return runAnimate(*a, ctx); };
               });
 

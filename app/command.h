@@ -5,6 +5,7 @@
 // the exit code. Throw sketchanim::InputError for bad input (exit 1, one line).
 #pragma once
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <functional>
 #include <string>
 #include <vector>
@@ -25,9 +26,17 @@ struct Context {
   /// A warning: always printed on stderr as "warning: ...".
   void warn(const std::string& message);
 
+  /// --progress-file: progress() also appends "stage<TAB>fraction" lines to
+  /// this file (flushed per line, one per percent at most), for the studio.
+  std::string progressFile;
+  ~Context();
+
  private:
   bool progressOpen_ = false;
   int lastTenth_ = -1;
+  std::FILE* progressOut_ = nullptr;
+  std::string lastStage_;
+  int lastPercent_ = -1;
 };
 
 using Action = std::function<int()>;

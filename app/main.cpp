@@ -19,8 +19,24 @@ std::vector<Command>& registry() {
   return commands;
 }
 
+Context::~Context() {
+  if (progressOut_) std::fclose(progressOut_);
+}
+
 void Context::progress(const std::string& stage, double fraction) {
   fraction = std::clamp(fraction, 0.0, 1.0);
+  if (!progressFile.empty()) {
+    if (!progressOut_) progressOut_ = std::fopen(progressFile.c_str(), "a");
+    const int percent = static_cast<int>(fraction * 100.0);
+    if (progressOut_ && stage != lastStage_ && !lastStage_.empty() && lastPercent_ < 100)
+      std::fprintf(progressOut_, "%s\t1.000\n", lastStage_.c_str());  // a stage ends when the next begins
+    if (progressOut_ && (stage != lastStage_ || percent != lastPercent_)) {
+      std::fprintf(progressOut_, "%s\t%.3f\n", stage.c_str(), fraction);
+      std::fflush(progressOut_);
+      lastStage_ = stage;
+      lastPercent_ = percent;
+    }
+  }
   if (stderrIsTty) {
     int pct = static_cast<int>(fraction * 100.0 + 0.5);
     std::fprintf(stderr, "\r%-24s %3d%%", stage.c_str(), pct);
@@ -68,6 +84,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough();
   app.add_flag("-v,--verbose", ctx.verbose, "Print progress and details on stderr");
+  app.add_option("--progress-file", ctx.progressFile,
+                 "Append progress lines (stage<TAB>fraction) to this file while running (used by the studio)");
 
   auto& commands = registry();
   std::sort(commands.begin(), commands.end(),

@@ -31,32 +31,66 @@ Eigen::VectorXd jointDepth(const TreeOrder& order, const std::vector<bool>& ever
   return z;
 }
 
-Eigen::VectorXd boneDepth(const Skeleton& topology, const TreeOrder& order, const Eigen::VectorXd& jointZ) {
-  const int nj = static_cast<int>(jointZ.size());
+namespace {
+
+// limbTop[j]: the top joint of j's limb (walk up while the parent is a
+// non-root joint with one child); -1 for the root. Also the child end of each bone.
+struct Limbs {
+  std::vector<int> top;
+  std::vector<int> boneChild;
+};
+
+Limbs findLimbs(const Skeleton& topology, const TreeOrder& order, int nj) {
   if (static_cast<int>(order.parent.size()) != nj || topology.bones.rows() != nj - 1)
     throw std::invalid_argument("boneDepth: skeleton, BFS order and joint depths disagree in size");
   std::vector<int> children(nj, 0);
   for (int j = 0; j < nj; ++j)
     if (order.parent[j] >= 0) ++children[order.parent[j]];
-  // limbTop[j]: walk up while the parent is a non-root joint with one child.
   // BFS order visits parents first, so the parent's value is ready.
-  std::vector<int> limbTop(nj, -1);
+  Limbs l;
+  l.top.assign(nj, -1);
   for (int j : order.order) {
     const int p = order.parent[j];
     if (p < 0) continue;
-    limbTop[j] = (p != order.root && children[p] == 1) ? limbTop[p] : j;
+    l.top[j] = (p != order.root && children[p] == 1) ? l.top[p] : j;
   }
-  std::vector<bool> limbHidden(nj, false);
-  for (int j = 0; j < nj; ++j)
-    if (limbTop[j] >= 0 && jointZ(j) < 0) limbHidden[limbTop[j]] = true;
-  Eigen::VectorXd z(topology.bones.rows());
   for (int b = 0; b < topology.bones.rows(); ++b) {
     int child = topology.bones(b, 1);
     if (order.parent[child] != topology.bones(b, 0)) child = topology.bones(b, 0);
+    l.boneChild.push_back(child);
+  }
+  return l;
+}
+
+}  // namespace
+
+Eigen::VectorXd boneDepth(const Skeleton& topology, const TreeOrder& order, const Eigen::VectorXd& jointZ) {
+  const int nj = static_cast<int>(jointZ.size());
+  const Limbs limbs = findLimbs(topology, order, nj);
+  std::vector<bool> limbHidden(nj, false);
+  for (int j = 0; j < nj; ++j)
+    if (limbs.top[j] >= 0 && jointZ(j) < 0) limbHidden[limbs.top[j]] = true;
+  Eigen::VectorXd z(topology.bones.rows());
+  for (int b = 0; b < topology.bones.rows(); ++b) {
+    const int child = limbs.boneChild[b];
     const double m = std::abs(jointZ(child));
-    z(b) = limbHidden[limbTop[child]] ? -m : jointZ(child);
+    z(b) = limbHidden[limbs.top[child]] ? -m : jointZ(child);
   }
   return z;
+}
+
+std::vector<std::vector<int>> boneLimbJoints(const Skeleton& topology, const TreeOrder& order) {
+  const int nj = static_cast<int>(order.parent.size());
+  const Limbs limbs = findLimbs(topology, order, nj);
+  std::vector<std::vector<int>> out;
+  for (int b = 0; b < topology.bones.rows(); ++b) {
+    const int top = limbs.top[limbs.boneChild[b]];
+    std::vector<int> joints;
+    for (int j = 0; j < nj; ++j)
+      if (limbs.top[j] == top) joints.push_back(j);
+    out.push_back(std::move(joints));
+  }
+  return out;
 }
 
 Eigen::VectorXd vertexDepth(const Eigen::MatrixXd& W, const Eigen::VectorXd& boneZ) {

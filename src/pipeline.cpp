@@ -433,15 +433,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     if (begin) begin(r.outputWidth, r.outputHeight, r.outputFps);
     // Paper outside the silhouette but inside a boundary triangle stays see-through:
     // the texture's alpha is limited by the (slightly softened) sketch mask.
-    cv::Mat textureImage = input.sketch.clone();
-    {
-      cv::Mat soft, alpha;
-      cv::GaussianBlur(r.sketchMask, soft, cv::Size(3, 3), 0.8);
-      cv::extractChannel(textureImage, alpha, 3);
-      cv::min(alpha, soft, alpha);
-      cv::insertChannel(alpha, textureImage, 3);
-    }
-    RenderTexture texture = prepareTexture(textureImage);
+    RenderTexture texture = prepareTexture(maskedTexture(input.sketch, r.sketchMask));
     RenderOptions ro;
     ro.width = r.outputWidth;
     ro.height = r.outputHeight;
@@ -474,6 +466,16 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
   }
   r.totalMs = std::chrono::duration<double, std::milli>(Clock::now() - runStart).count();
   return r;
+}
+
+cv::Mat maskedTexture(const cv::Mat& sketchBgra, const cv::Mat& mask) {
+  cv::Mat textureImage = sketchBgra.clone();
+  cv::Mat soft, alpha;
+  cv::GaussianBlur(mask, soft, cv::Size(3, 3), 0.8);
+  cv::extractChannel(textureImage, alpha, 3);
+  cv::min(alpha, soft, alpha);
+  cv::insertChannel(alpha, textureImage, 3);
+  return textureImage;
 }
 
 std::string pipelineReportJson(const PipelineResult& r) {

@@ -14,5 +14,8 @@ foreach(src ${SKETCHANIM_TEST_SOURCES})
     SKETCHANIM_BIN="$<TARGET_FILE:sketchanim>"
     SKETCHANIM_TEST_TMP="${CMAKE_BINARY_DIR}/test_tmp")
   add_dependencies(test_${stage} sketchanim)
+  if(stage STREQUAL "studio")  # the studio's API tests talk HTTP with cpp-httplib's client
+    target_link_libraries(test_${stage} PRIVATE PkgConfig::HTTPLIB)
+  endif()
   gtest_discover_tests(test_${stage} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${stage})
 endforeach()

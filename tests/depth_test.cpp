@@ -94,3 +94,26 @@ TEST(VertexDepth, BlendsBoneDepthWithWeights) {
   EXPECT_DOUBLE_EQ(z(2), -2);
   EXPECT_THROW(vertexDepth(W, Eigen::VectorXd(3)), std::invalid_argument);
 }
+
+// The studio's preview recomputes bone depths from boneLimbJoints with the
+// documented rule; it must agree with boneDepth for every hidden pattern.
+TEST(BoneDepth, LimbJointsRuleMatchesBoneDepth) {
+  const Skeleton s = figure();
+  const TreeOrder order = bfsOrder(s, 0);
+  const auto limbs = boneLimbJoints(s, order);
+  ASSERT_EQ(limbs.size(), 8u);
+  EXPECT_EQ(limbs[2], (std::vector<int>{3, 4}));  // upper arm: elbow and hand
+  EXPECT_EQ(limbs[0], (std::vector<int>{1}));     // chest bone: its own limb
+  for (int mask = 0; mask < (1 << 9); mask += 7) {
+    std::vector<bool> hidden(9);
+    for (int j = 0; j < 9; ++j) hidden[j] = (mask >> j) & 1;
+    const Eigen::VectorXd jz = jointDepth(order, hidden, {});
+    const Eigen::VectorXd b = boneDepth(s, order, jz);
+    for (int i = 0; i < 8; ++i) {
+      int child = order.parent[s.bones(i, 1)] == s.bones(i, 0) ? s.bones(i, 1) : s.bones(i, 0);
+      bool negative = false;
+      for (int j : limbs[i]) negative = negative || jz(j) < 0;
+      EXPECT_EQ(b(i), (negative ? -1 : 1) * std::abs(jz(child))) << "bone " << i << " mask " << mask;
+    }
+  }
+}

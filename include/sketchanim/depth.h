@@ -43,6 +43,12 @@ Eigen::VectorXd jointDepth(const TreeOrder& order, const std::vector<bool>& ever
 ///   jointZ    #J joint depths (jointDepth)
 Eigen::VectorXd boneDepth(const Skeleton& topology, const TreeOrder& order, const Eigen::VectorXd& jointZ);
 
+/// Per bone, the joints of its limb (ascending), the set whose signs decide
+/// the sign of the bone's depth in boneDepth: bone b's depth is
+/// -|jointZ(child of b)| when any of them is negative, else jointZ(child).
+/// For clients that recompute depths themselves (the studio's preview).
+std::vector<std::vector<int>> boneLimbJoints(const Skeleton& topology, const TreeOrder& order);
+
 /// Vertex depth = W * boneZ: W #V by #B skinning weights (rows sum to 1),
 /// boneZ #B bone depths. Returns #V depths.
 Eigen::VectorXd vertexDepth(const Eigen::MatrixXd& W, const Eigen::VectorXd& boneZ);

@@ -158,6 +158,11 @@ using FrameSink = std::function<void(const cv::Mat& bgra, int index)>;
 PipelineResult animate(const PipelineInput& input, FrameSource& video, const PipelineOptions& options,
                        const BeginFn& begin, const FrameSink& sink, const ProgressFn& progress = {});
 
+/// The texture the renderer draws: the sketch (CV_8UC4) with its alpha limited
+/// by the slightly softened mask (CV_8UC1), so paper outside the silhouette but
+/// inside a boundary triangle stays see-through.
+cv::Mat maskedTexture(const cv::Mat& sketchBgra, const cv::Mat& mask);
+
 /// The report (--report) as JSON text: timings in ms, sizes, warnings, quality figures.
 std::string pipelineReportJson(const PipelineResult& r);
 
