@@ -11,6 +11,8 @@
 
 #include "command.h"
 #include "sketchanim/error.h"
+#include "sketchanim/image_io.h"
+#include "sketchanim/video_io.h"
 
 namespace sketchanim::app {
 
@@ -84,6 +86,17 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough();
   app.add_flag("-v,--verbose", ctx.verbose, "Print progress and details on stderr");
+  auto& il = sketchanim::imageLimitDefaults();
+  auto& vl = sketchanim::videoLimitDefaults();
+  double megapixels = static_cast<double>(il.maxPixels) / (1 << 20);
+  app.add_option("--max-image-side", il.maxSide, "Refuse images wider or taller than this (default 16384)")
+      ->check(CLI::Range(16, 1 << 20));
+  app.add_option("--max-image-megapixels", megapixels, "Refuse images with more pixels than this (default 64)")
+      ->check(CLI::Range(0.001, 1e5));
+  app.add_option("--max-video-side", vl.maxSide, "Refuse videos wider or taller than this (default 4096)")
+      ->check(CLI::Range(16, 1 << 16));
+  app.add_option("--max-video-frames", vl.maxFrames, "Refuse videos with more frames than this (default 10000)")
+      ->check(CLI::Range(1, 1 << 30));
   app.add_option("--progress-file", ctx.progressFile,
                  "Append progress lines (stage<TAB>fraction) to this file while running (used by the studio)");
 
@@ -121,6 +134,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  il.maxPixels = static_cast<long long>(megapixels * (1 << 20));
   for (auto& [sub, action] : actions) {
     if (!sub->parsed()) continue;
     try {

@@ -160,7 +160,7 @@ struct GifDecoder::Impl {
         p = skipSubBlocks(p, what.c_str());
         frames.push_back(f);
         if (int(frames.size()) > maxFrames)
-          fail("GIF has more than " + std::to_string(maxFrames) + " frames (the limit)");
+          fail("GIF has more than " + std::to_string(maxFrames) + " frames (the limit; --max-video-frames raises it)");
         pending = FrameRec{};
       } else if (b == 0x00 && !frames.empty()) {
         continue;  // stray padding some encoders write

@@ -288,10 +288,10 @@ void checkLimits(const std::string& path, const ImageHeader& h, const ImageLimit
   std::string size = std::to_string(h.width) + "x" + std::to_string(h.height);
   if (h.width > limits.maxSide || h.height > limits.maxSide)
     throw inputError(path, "image is " + size + ", larger than the limit of " + std::to_string(limits.maxSide) +
-                               " pixels per side");
+                               " pixels per side (--max-image-side raises it)");
   if ((long long)h.width * h.height > limits.maxPixels)
     throw inputError(path, "image is " + size + ", more than the limit of " + std::to_string(limits.maxPixels) +
-                               " pixels");
+                               " pixels (--max-image-megapixels raises it)");
 }
 
 }  // namespace
@@ -412,6 +412,11 @@ void writePng(const std::string& path, const cv::Mat& image) {
   ok = (std::fclose(f) == 0) && ok;
   if (!ok) throw inputError(path, std::string("write failed: ") + std::strerror(err ? err : EIO));
   out.commit();
+}
+
+ImageLimits& imageLimitDefaults() {
+  static ImageLimits limits;
+  return limits;
 }
 
 }  // namespace sketchanim

@@ -84,7 +84,7 @@ void checkVideoLimits(const std::string& path, int w, int h, const VideoLimits& 
   if (w <= 0 || h <= 0) throw inputError(path, "video has no pixels (" + std::to_string(w) + "x" + std::to_string(h) + ")");
   if (w > limits.maxSide || h > limits.maxSide)
     throw inputError(path, "video is " + std::to_string(w) + "x" + std::to_string(h) + ", larger than the limit of " +
-                               std::to_string(limits.maxSide) + " pixels per side");
+                               std::to_string(limits.maxSide) + " pixels per side (--max-video-side raises it)");
 }
 
 }  // namespace
@@ -161,7 +161,8 @@ struct VideoReader::Impl {
     try {
       while (cap.grab()) {
         if (++n > limits.maxFrames)
-          throw inputError(path, "video has more than " + std::to_string(limits.maxFrames) + " frames (the limit)");
+          throw inputError(path, "video has more than " + std::to_string(limits.maxFrames) +
+                                     " frames (the limit; --max-video-frames raises it)");
         double ms = cap.get(cv::CAP_PROP_POS_MSEC);
         if (std::isfinite(ms) && prevMs >= 0 && ms > prevMs) {
           minStep = std::min(minStep, ms - prevMs);
@@ -218,7 +219,7 @@ struct VideoReader::Impl {
     });
     if (int(entries.size()) > limits.maxFrames)
       throw inputError(path, "folder has " + std::to_string(entries.size()) + " frames, more than the limit of " +
-                                 std::to_string(limits.maxFrames));
+                                 std::to_string(limits.maxFrames) + " (--max-video-frames raises it)");
     for (const auto& e : entries) files.push_back((fs::path(path) / e.name).string());
     ImageHeader h = readImageHeader(files[0]);
     checkVideoLimits(files[0], h.width, h.height, limits);
@@ -640,5 +641,10 @@ VideoWriter::~VideoWriter() = default;  // unclosed: ffmpeg killed, temporary re
 void VideoWriter::write(const cv::Mat& bgra) { impl_->write(bgra); }
 void VideoWriter::close() { impl_->close(); }
 int VideoWriter::framesWritten() const { return impl_->frames; }
+
+VideoLimits& videoLimitDefaults() {
+  static VideoLimits limits;
+  return limits;
+}
 
 }  // namespace sketchanim

@@ -196,59 +196,9 @@ void refused(const Case& c, const std::vector<std::string>& args, int code, cons
 }
 
 /// Runs the CLI with the file-size limit RLIMIT_FSIZE = bytes (a disk that is
-/// full after that many bytes per file; SIGXFSZ ignored so writes fail with
-/// EFBIG, inherited by ffmpeg). stdout/stderr go through pipes, which the
-/// limit does not affect.
+/// full after that many bytes per file; writes fail with EFBIG).
 CliResult runCliWithFileLimit(const std::vector<std::string>& args, rlim_t bytes) {
-  int outPipe[2], errPipe[2];
-  if (::pipe(outPipe) != 0 || ::pipe(errPipe) != 0) return {};
-  std::vector<std::string> store{SKETCHANIM_BIN};
-  store.insert(store.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : store) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = ::fork();
-  if (pid == 0) {
-    ::signal(SIGXFSZ, SIG_IGN);
-    struct rlimit lim {bytes, bytes};
-    ::setrlimit(RLIMIT_FSIZE, &lim);
-    int devnull = ::open("/dev/null", O_RDONLY);
-    ::dup2(devnull, 0);
-    ::dup2(outPipe[1], 1);
-    ::dup2(errPipe[1], 2);
-    ::close(outPipe[0]);
-    ::close(errPipe[0]);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  ::close(outPipe[1]);
-  ::close(errPipe[1]);
-  CliResult r;
-  struct pollfd fds[2] = {{outPipe[0], POLLIN, 0}, {errPipe[0], POLLIN, 0}};
-  std::string* sinks[2] = {&r.out, &r.err};
-  int open = 2;
-  while (open > 0) {
-    if (::poll(fds, 2, -1) < 0) {
-      if (errno == EINTR) continue;
-      break;
-    }
-    for (int i = 0; i < 2; ++i) {
-      if (fds[i].fd < 0 || !(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
-      char buf[4096];
-      ssize_t k = ::read(fds[i].fd, buf, sizeof buf);
-      if (k > 0) {
-        sinks[i]->append(buf, std::size_t(k));
-      } else {
-        ::close(fds[i].fd);
-        fds[i].fd = -1;
-        --open;
-      }
-    }
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
+  return testing::runCliWithLimit(args, RLIMIT_FSIZE, bytes);
 }
 
 void refusedOnFullDisk(const Case& c, const std::vector<std::string>& args, rlim_t bytes,

@@ -1,6 +1,8 @@
 // Shared test helpers: a fresh temporary folder per test, running the
 // sketchanim binary and capturing its exit code and stderr, file hashing.
 #pragma once
+#include <sys/resource.h>
+
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -19,6 +21,12 @@ struct CliResult {
 
 /// Runs the built sketchanim binary with the given arguments (no shell).
 CliResult runCli(const std::vector<std::string>& args);
+
+/// runCli with a resource limit set in the child before exec (setrlimit:
+/// e.g. RLIMIT_AS for a memory bound, RLIMIT_FSIZE for a disk that fills up;
+/// SIGXFSZ is ignored so writes fail with EFBIG). stdout/stderr come back
+/// through pipes, which such limits do not affect.
+CliResult runCliWithLimit(const std::vector<std::string>& args, int resource, rlim_t value);
 
 /// Writes bytes to a file (creating it).
 void writeFile(const std::filesystem::path& path, const std::string& bytes);

@@ -19,6 +19,11 @@ struct ImageLimits {
   long long maxPixels = 64LL << 20;    ///< refuse images with more pixels than this (64 Mpx)
 };
 
+/// The limits loadImage uses when none are passed: ImageLimits{} unless the
+/// program changed them (the CLI's --max-image-side / --max-image-megapixels).
+/// Change them before loading, not while another thread loads.
+ImageLimits& imageLimitDefaults();
+
 struct LoadedImage {
   cv::Mat bgra;           ///< CV_8UC4; alpha 255 everywhere when the file had none
   bool hasAlpha = false;  ///< the file had an alpha channel that is not all opaque
@@ -42,11 +47,12 @@ ImageHeader readImageHeader(const std::string& path);
 /// 16-bit images are scaled to 8 bit; grey and grey+alpha become BGRA. JPEG
 /// EXIF orientation is applied. A 1x1 image is accepted (stages that need
 /// more refuse it themselves).
-LoadedImage loadImage(const std::string& path, const ImageLimits& limits = {});
+LoadedImage loadImage(const std::string& path, const ImageLimits& limits = imageLimitDefaults());
 
 /// loadImage on the bytes of a file already in memory; name is the file name
 /// used in messages ("<name>: <problem>").
-LoadedImage loadImageFromMemory(std::string bytes, const std::string& name, const ImageLimits& limits = {});
+LoadedImage loadImageFromMemory(std::string bytes, const std::string& name,
+                                const ImageLimits& limits = imageLimitDefaults());
 
 /// Reads an image as a single-channel 8-bit mask (CV_8UC1, 255 inside, 0
 /// outside) and checks it is width x height when those are > 0. A pixel is

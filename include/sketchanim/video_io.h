@@ -33,6 +33,10 @@ struct VideoLimits {
   int maxFrames = 10000;     ///< refuse videos with more frames than this
 };
 
+/// The limits VideoReader uses when none are passed: VideoLimits{} unless the
+/// program changed them (the CLI's --max-video-side / --max-video-frames).
+VideoLimits& videoLimitDefaults();
+
 /// Frame rate reported for a folder of frames (it carries none).
 constexpr double kFrameFolderFps = 24.0;
 
@@ -51,7 +55,7 @@ constexpr double kFrameFolderFps = 24.0;
 /// sample table lists is refused as truncated.
 class VideoReader {
  public:
-  explicit VideoReader(const std::string& path, const VideoLimits& limits = {});
+  explicit VideoReader(const std::string& path, const VideoLimits& limits = videoLimitDefaults());
   ~VideoReader();
   VideoReader(const VideoReader&) = delete;
   VideoReader& operator=(const VideoReader&) = delete;
