@@ -361,6 +361,29 @@ SegmentResult segmentSketch(const cv::Mat& image, bool hasAlpha, const SketchSeg
   return res;
 }
 
+namespace {
+
+// GrabCut on the part of the image that is not sure background (plus a
+// margin, so the pairwise terms at its edge still see their sure-background
+// neighbours): with a background model most of a frame is fixed, and the cut
+// there cannot change. The colour models are then learnt from the pixels
+// around the character, which is where they matter.
+void cutInside(const cv::Mat& bgr, cv::Mat& gc, cv::Mat& bgdModel, cv::Mat& fgdModel, int iterations, int mode) {
+  const int margin = 8;
+  cv::Rect roi = cv::boundingRect(gc != cv::GC_BGD);
+  roi = cv::Rect(roi.x - margin, roi.y - margin, roi.width + 2 * margin, roi.height + 2 * margin) &
+        cv::Rect(0, 0, bgr.cols, bgr.rows);
+  if (roi.area() >= 0.9 * bgr.total()) {
+    cv::grabCut(bgr, gc, cv::Rect(), bgdModel, fgdModel, iterations, mode);
+    return;
+  }
+  cv::Mat part = gc(roi).clone();
+  cv::grabCut(bgr(roi), part, cv::Rect(), bgdModel, fgdModel, iterations, mode);
+  part.copyTo(gc(roi));
+}
+
+}  // namespace
+
 SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
                            const std::vector<cv::Mat>& sampleFrames, const FrameSegmentOptions& opt) {
   SegmentResult res;
@@ -524,7 +547,7 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
   cv::Mat bgdModel, fgdModel;
   cv::setRNGSeed(12345);
   const int iterations = diff.empty() ? opt.grabCutIterations : opt.grabCutIterationsWithModel;
-  cv::grabCut(bgr, gc, cv::Rect(), bgdModel, fgdModel, std::max(1, iterations), cv::GC_INIT_WITH_MASK);
+  cutInside(bgr, gc, bgdModel, fgdModel, std::max(1, iterations), cv::GC_INIT_WITH_MASK);
   cv::Mat bin = (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD);
 
   // Skeleton prior: every part of the character surrounds a bone. Each
@@ -593,7 +616,7 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
       gc.setTo(cv::GC_BGD, far);
       // Resume from the first cut's colour models (no k-means start): one
       // more iteration is enough once the far pixels are fixed.
-      cv::grabCut(bgr, gc, cv::Rect(), bgdModel, fgdModel, 1, cv::GC_EVAL);
+      cutInside(bgr, gc, bgdModel, fgdModel, 1, cv::GC_EVAL);
       bin = (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD);
     }
   }
