@@ -157,7 +157,7 @@ nlohmann::json pointsJson(const Eigen::MatrixX2d& p) {
 
 // The studio's real-time preview (format: docs/studio-api.md, "preview.json").
 void writePreview(const std::string& dir, const PipelineInput& input, const PipelineResult& r,
-                  const PipelineOptions& options) {
+                  const PipelineOptions& options, int startFrame) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (!fs::is_directory(dir)) throw inputError(dir, "cannot create the preview folder");
@@ -169,6 +169,12 @@ void writePreview(const std::string& dir, const PipelineInput& input, const Pipe
   j["output"] = {{"width", r.outputWidth}, {"height", r.outputHeight}, {"fps", r.outputFps},
                  {"frames", r.outputFrames}};
   j["view"] = affineJson(r.view);
+  // Output frame k shows the video at frame startFrame + k * videoFps / outputFps.
+  j["startFrame"] = startFrame;
+  nlohmann::json times = nlohmann::json::array();
+  const double step = r.outputFps > 0 && r.tracks.fps > 0 ? r.tracks.fps / r.outputFps : 1.0;
+  for (int k = 0; k < r.outputFrames; ++k) times.push_back(round4(startFrame + k * step));
+  j["videoFrames"] = std::move(times);
   j["texture"] = {{"width", input.sketch.cols}, {"height", input.sketch.rows}};
   j["vertices"] = pointsJson(r.mesh.V);
   nlohmann::json faces = nlohmann::json::array();
@@ -239,7 +245,7 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
   ctx.endProgress();
   for (const auto& w : r.warnings) ctx.warn(w);
   if (!files.report.empty()) writeTextFileAtomic(files.report, pipelineReportJson(r));
-  if (!files.previewDir.empty()) writePreview(files.previewDir, input, r, options);
+  if (!files.previewDir.empty()) writePreview(files.previewDir, input, r, options, files.startFrame);
   if (!files.debugDir.empty()) writeDebug(files.debugDir, input, r, sheet, files.videoPath, ctx);
   if (!files.contactSheet.empty()) writePng(files.contactSheet, contactSheet(sheet, 6, 200));
   for (const auto& out : files.outs)

@@ -18,6 +18,7 @@ struct AnimateFiles {
   /// --preview: the studio's real-time preview data (preview.json, texture.png)
   /// and the skeletons and tracks as files (empty: none). Format: docs/studio-api.md.
   std::string previewDir;
+  int startFrame = 0;  ///< --start, recorded in the preview data
   bool backgroundGiven = false;
 };
 

@@ -70,6 +70,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   AnimateFiles files;
   files.outs = a.outs;
   files.previewDir = a.preview;
+  files.startFrame = a.start;
   files.report = a.report;
   files.debugDir = a.debug;
   files.videoPath = a.video;

@@ -127,6 +127,10 @@ TEST(Preview, StartFrameShortensTheClipAndProgressFileNamesEveryStage) {
   EXPECT_EQ(listDir(out / "pngs").size(), 8u);  // 12 frames, from frame 4 on
   const nlohmann::json j = nlohmann::json::parse(readFile(out / "prev/preview.json"));
   EXPECT_EQ(j["output"]["frames"].get<int>(), 8);
+  EXPECT_EQ(j["startFrame"].get<int>(), 4);
+  ASSERT_EQ(j["videoFrames"].size(), 8u);
+  EXPECT_DOUBLE_EQ(j["videoFrames"][0].get<double>(), 4.0);
+  EXPECT_DOUBLE_EQ(j["videoFrames"][7].get<double>(), 11.0);
   std::istringstream lines(readFile(out / "progress.txt"));
   std::string stage, line;
   std::vector<std::string> done;
