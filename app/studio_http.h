@@ -1,0 +1,31 @@
+// The studio's HTTP front: the routes of docs/studio-api.md on a
+// cpp-httplib server, mapped onto Studio (studio_state.h), plus the embedded
+// page (web_assets.h). JSON errors everywhere; an exception in a handler is a
+// 500 JSON answer, never a crash.
+#pragma once
+#include <string>
+
+namespace httplib {
+class Server;
+}
+
+namespace sketchanim::app::studio {
+
+class Studio;
+
+struct HttpOptions {
+  /// Refuse requests whose Host (or Origin) is not localhost / 127.0.0.1 /
+  /// [::1] with 403: protects a loopback server against DNS rebinding and
+  /// cross-site requests.
+  bool loopbackOnly = true;
+  std::size_t maxJsonBytes = 4u << 20;  ///< JSON request bodies larger than this -> 413
+};
+
+/// True for 127.0.0.1 (any 127.x), ::1, [::1] and localhost.
+bool isLoopbackHost(const std::string& host);
+
+/// Installs every route and handler (error, exception, pre-routing, payload
+/// limit) on the server. The studio must outlive the server.
+void installRoutes(httplib::Server& server, Studio& studio, const HttpOptions& options);
+
+}  // namespace sketchanim::app::studio

@@ -1,0 +1,127 @@
+// The studio server's state, independent of HTTP: projects (one folder each
+// under the work folder, fixed file names inside), jobs (child processes of
+// our own binary: frames, map, animate) in one FIFO queue run by worker
+// threads, and a janitor that removes idle projects. Every method is thread
+// safe (one mutex); errors are thrown as ApiError with the HTTP status of
+// docs/studio-api.md. No client string ever becomes a path: ids are looked
+// up in maps, result names checked against a fixed list.
+#pragma once
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace sketchanim::app::studio {
+
+/// An API failure: HTTP status and a one-line message.
+struct ApiError : std::runtime_error {
+  int status;
+  ApiError(int s, const std::string& message) : std::runtime_error(message), status(s) {}
+};
+
+struct StudioOptions {
+  std::filesystem::path workdir;      ///< existing folder for the projects
+  std::string executable;             ///< our own binary, run for jobs
+  int jobs = 1;                       ///< worker threads (jobs run at once)
+  std::size_t maxImageBytes = 50u << 20;
+  std::size_t maxVideoBytes = 200u << 20;
+  int maxFrames = 900;                ///< frames decoded for the scrubber
+  int ttlSeconds = 3600;              ///< idle projects are removed after this
+  int jobTimeoutSeconds = 600;        ///< a job running longer is killed
+  int jobMemoryMb = 4096;             ///< address-space limit of a job (0 = none)
+  int maxProjects = 50;
+  int maxQueued = 20;                 ///< queued (not yet running) jobs
+  int maxJobsPerProject = 50;         ///< older finished jobs are forgotten
+  bool verbose = false;               ///< one stderr line per job start/end
+};
+
+/// 32 lower-case hex digits from /dev/urandom (128 bits).
+std::string randomId();
+
+class Studio {
+ public:
+  using json = nlohmann::json;
+  explicit Studio(StudioOptions options);
+  ~Studio();
+  Studio(const Studio&) = delete;
+  Studio& operator=(const Studio&) = delete;
+
+  /// Starts the workers and the janitor.
+  void start();
+  /// Kills every job, joins the threads and removes every project folder.
+  /// Idempotent.
+  void stop();
+
+  const StudioOptions& options() const { return opt_; }
+
+  json createProject();
+  json project(const std::string& id);
+  void deleteProject(const std::string& id);
+
+  /// Decodes and stores the sketch (bytes of the upload).
+  json putSketch(const std::string& id, std::string bytes);
+  /// A fresh file name inside the project for streaming a video upload to.
+  std::string videoUploadPath(const std::string& id);
+  /// Takes the uploaded file (from videoUploadPath, type from sniffVideo) as
+  /// the project's video and queues its frames job. Removes the file on error.
+  json putVideo(const std::string& id, const std::string& uploadPath, const std::string& type);
+  json putSkeleton(const std::string& id, const json& body);
+  json putSketchSkeleton(const std::string& id, const json& body);
+  json startMap(const std::string& id);
+  json startAnimate(const std::string& id, const json& body);
+
+  json job(const std::string& jobId);
+  void cancelJob(const std::string& jobId);
+
+  /// Paths of downloadable files (throw 404 ApiError when missing).
+  std::string sketchFile(const std::string& id);
+  std::string frameFile(const std::string& id, long n);
+  std::string resultFile(const std::string& id, const std::string& name);
+  static const std::vector<std::string>& resultNames();
+
+ private:
+  struct Project;
+  struct Job;
+  struct Gens {
+    std::uint64_t sketch = 0, video = 0, skeleton = 0, sketchSkeleton = 0;
+  };
+
+  std::shared_ptr<Project> findProject(const std::string& id);  // locked; throws 404
+  std::shared_ptr<Job> enqueue(Project& p, const std::string& kind, json options);  // locked
+  void cancelLocked(Job& j, const std::string& reason);
+  void forgetOldJobs(Project& p);
+  void clearResults(Project& p);
+  void clearSketchSkeleton(Project& p);
+  json projectJson(const Project& p) const;
+  json jobJson(const Job& j) const;
+  void workerLoop();
+  void janitorLoop();
+  void runJob(const std::shared_ptr<Job>& job);
+  void finishJob(Job& j, Project* p, bool ok, const std::string& error);
+  void log(const std::string& line) const;
+  void trash(const std::filesystem::path& path);  // locked: moves aside for removal
+  void emptyTrash();                               // unlocked
+
+  StudioOptions opt_;
+  mutable std::mutex m_;
+  std::condition_variable queueCv_, doneCv_, janitorCv_;
+  std::map<std::string, std::shared_ptr<Project>> projects_;
+  std::map<std::string, std::shared_ptr<Job>> jobs_;
+  std::deque<std::shared_ptr<Job>> queue_;
+  std::vector<std::filesystem::path> trash_;
+  std::vector<std::thread> workers_;
+  std::thread janitor_;
+  bool started_ = false, stopping_ = false;
+};
+
+}  // namespace sketchanim::app::studio
