@@ -11,7 +11,12 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   ffmpeg
   clang libclang-rt-14-dev
+  chromium
 )
+# The studio's browser test runs Node.js (any packaged version >= 18): take
+# Debian's only when the machine has none (a newer Node.js brings its own npm).
+command -v node >/dev/null 2>&1 || PACKAGES+=(nodejs)
+command -v npm >/dev/null 2>&1 || PACKAGES+=(npm)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -20,8 +25,21 @@ for p in "${PACKAGES[@]}"; do
   fi
 done
 
+# playwright-core (a library only; it never downloads a browser: the test
+# drives Debian's /usr/bin/chromium) from the npm registry, pinned by the lock.
+browser_deps() {
+  local dir=tests/browser
+  [ -f "$dir/package-lock.json" ] || return 0
+  [ -d "$dir/node_modules/playwright-core" ] && return 0
+  if ! command -v npm >/dev/null 2>&1; then echo "setup: npm missing: browser test unavailable" >&2; return 0; fi
+  echo "setup: installing the browser test's npm packages (tests/browser)"
+  (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error) ||
+    echo "setup: npm ci failed (no access to the npm registry?): the browser test will be skipped" >&2
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#PACKAGES[@]} packages present"
+  browser_deps
   exit 0
 fi
 
@@ -45,3 +63,4 @@ if ! $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"; then
   $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 echo "setup: done"
+browser_deps

@@ -2,6 +2,8 @@
 # Installs what is missing, builds, and runs every test.
 #   bash scripts/test.sh              Release build in build/, all tests (ctest)
 #   bash scripts/test.sh --sanitize   Debug -O1 build with ASan+UBSan in build-asan/, unit tests
+# The Release run ends with the studio's browser test (Debian's chromium driven
+# by playwright-core); without playwright-core it is skipped, except in CI.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -21,3 +23,14 @@ else
 fi
 cmake --build "$dir" -j"$jobs"
 ctest --test-dir "$dir" --output-on-failure -j"$jobs" "${label_args[@]}"
+if [ "$dir" = build ]; then
+  if [ -d tests/browser/node_modules/playwright-core ] && [ -x /usr/bin/chromium ]; then
+    echo "== studio browser test (screenshots in $dir/browser-shots)"
+    node tests/browser/studio.test.mjs --binary "$dir/sketchanim" --out "$dir/browser-shots"
+  elif [ "${CI:-}" = true ]; then
+    echo "error: the studio browser test needs playwright-core (npm ci in tests/browser) and /usr/bin/chromium" >&2
+    exit 1
+  else
+    echo "== studio browser test SKIPPED: playwright-core or chromium missing (see scripts/setup.sh)"
+  fi
+fi
