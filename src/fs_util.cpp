@@ -36,13 +36,22 @@ bool samePath(const fs::path& a, const fs::path& b) {
   return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec);
 }
 
+namespace {
+// "dir/frames/" names the folder "dir/frames".
+fs::path withoutTrailingSlash(const std::string& path) {
+  fs::path p(path);
+  while (p.filename().empty() && p.has_parent_path() && p.parent_path() != p) p = p.parent_path();
+  return p;
+}
+}  // namespace
+
 void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs) {
   if (out.empty()) throw InputError("output path is empty");
   for (const auto& in : inputs) {
     if (!in.empty() && samePath(out, in))
       throw inputError(out, "output would overwrite the input " + in + "; choose another name");
   }
-  fs::path parent = fs::path(out).parent_path();
+  fs::path parent = withoutTrailingSlash(out).parent_path();
   std::error_code ec;
   if (!parent.empty() && !fs::is_directory(parent, ec)) {
     if (fs::exists(parent, ec))
@@ -55,7 +64,7 @@ namespace {
 std::atomic<int> tempCounter{0};
 }
 
-AtomicOutput::AtomicOutput(std::string finalPath) : final_(std::move(finalPath)) {
+AtomicOutput::AtomicOutput(std::string finalPath) : final_(withoutTrailingSlash(finalPath).string()) {
   fs::path p(final_);
   std::string name = "." + p.stem().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
                      std::to_string(tempCounter++) + p.extension().string();

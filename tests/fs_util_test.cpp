@@ -59,6 +59,9 @@ TEST(CheckOutputPath, RefusesInputsAndMissingFolders) {
   EXPECT_THROW(checkOutputPath((dir / "." / "in.png").string(), {in}), InputError);
   EXPECT_THROW(checkOutputPath((dir / "nope" / "out.png").string(), {in}), InputError);
   EXPECT_NO_THROW(checkOutputPath((dir / "out.png").string(), {in}));
+  // A folder output written with a trailing slash names that folder.
+  EXPECT_NO_THROW(checkOutputPath((dir / "frames").string() + "/", {in}));
+  EXPECT_THROW(checkOutputPath((dir / "nope" / "frames").string() + "//", {in}), InputError);
   try {
     checkOutputPath(in, {in});
   } catch (const InputError& e) {
