@@ -14,6 +14,7 @@ option(SKETCHANIM_TESTS "Build the tests" ${SKETCHANIM_TOP})
 option(SKETCHANIM_BENCH "Build the benchmarks" ${SKETCHANIM_TOP})
 option(SKETCHANIM_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(SKETCHANIM_FUZZ "libFuzzer targets in fuzz/ (needs clang)" OFF)
+option(SKETCHANIM_TSAN "Build with -fsanitize=thread (the tracker's and BBW's parallel parts)" OFF)
 
 # GCC 12 reports a false -Wrestrict for "literal" + std::string (GCC bug 105651).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -23,6 +24,11 @@ endif()
 if(SKETCHANIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(SKETCHANIM_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 if(SKETCHANIM_FUZZ)

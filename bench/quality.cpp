@@ -246,10 +246,25 @@ void realData(const fs::path& root, json& out) {
     cv::Mat frame0 = readFirstFrame(videoPath.string());
     if (fs::exists(d / "frame_mask.png")) {
       cv::Mat fm = loadMask((d / "frame_mask.png").string());
-      SegmentResult s = segmentFrame(frame0, kv);
+      // As the pipeline runs it: with about 9 frames sampled from the video
+      // for the still-camera background model; and from the first frame alone.
+      std::vector<cv::Mat> samples;
+      {
+        VideoReader reader(videoPath.string());
+        const int step = std::max(1, reader.info().frameCount / 9);
+        cv::Mat f;
+        for (int i = 0; reader.read(f) && samples.size() < 9; ++i)
+          if (i % step == 0) samples.push_back(f.clone());
+      }
+      SegmentResult s = segmentFrame(frame0, kv, samples);
       double iou = s.status == SegmentStatus::Ok ? maskIoU(s.mask, fm) : 0;
       out["real"]["frame_iou"][name] = iou;
-      std::printf("| %s | frame IoU | %s |\n", name.c_str(), fmt(iou).c_str());
+      std::printf("| %s | frame IoU (%s) | %s |\n", name.c_str(), s.method.c_str(), fmt(iou).c_str());
+      SegmentResult alone = segmentFrame(frame0, kv);
+      double ioua = alone.status == SegmentStatus::Ok ? maskIoU(alone.mask, fm) : 0;
+      out["real"]["frame_iou_first_frame_only"][name] = ioua;
+      std::printf("| %s | frame IoU, first frame alone (%s) | %s |\n", name.c_str(), alone.method.c_str(),
+                  fmt(ioua).c_str());
       MappingResult m = mapSkeletonToSketch(kv, boundaryPolygon(fm), boundaryPolygon(sketchMask));
       if (m.status != MappingStatus::Failed) {
         JointError je = skeletonMappingError(ks.joints, m.mapped.joints, sketchMask);
