@@ -26,3 +26,18 @@ foreach(entry ${SKETCHANIM_FUZZ_TARGETS})
                         Threads::Threads)
   target_compile_definitions(fuzz_${name} PRIVATE SKETCHANIM_VERSION="${PROJECT_VERSION}")
 endforeach()
+
+# The studio's API (app/studio_*): request handling after routing, without
+# HTTP or child processes (jobs stay queued).
+set(SKETCHANIM_FUZZ_APP ${PROJECT_SOURCE_DIR}/app)
+add_executable(fuzz_studio ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_studio.cpp
+               ${SKETCHANIM_FUZZ_APP}/studio_state.cpp ${SKETCHANIM_FUZZ_APP}/studio_child.cpp
+               ${SKETCHANIM_FUZZ_APP}/studio_sniff.cpp ${SKETCHANIM_FUZZ_APP}/studio_zip.cpp
+               ${SKETCHANIM_FUZZ_SRC}/skeleton.cpp ${SKETCHANIM_FUZZ_SRC}/fs_util.cpp
+               ${SKETCHANIM_FUZZ_SRC}/image_io.cpp ${SKETCHANIM_FUZZ_SRC}/gif.cpp)
+target_include_directories(fuzz_studio PRIVATE ${PROJECT_SOURCE_DIR}/include ${SKETCHANIM_FUZZ_APP})
+target_compile_options(fuzz_studio PRIVATE -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer -g)
+target_link_options(fuzz_studio PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(fuzz_studio PRIVATE ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(fuzz_studio PRIVATE SKETCHANIM_VERSION="${PROJECT_VERSION}")
+

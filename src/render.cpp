@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -83,6 +84,14 @@ struct RenderTriangle {
   Edge e[3];
   int64_t j0, j1;  // sample rows with covered centres (clamped to the image), j0 <= j1
   int64_t i0, i1;  // sample columns (conservative, clamped to the image)
+  int32_t px0, px1, py0, py1;  // the pixels holding those sample columns and rows
+  // Conservative column bounds of the covered samples in the s sample rows
+  // of the pixel row starting at sample row j0 + d: max over m of
+  // bx[m] + bs[m] d (m = 0, 1) from below, min over m = 2, 3 from above.
+  double bx[4], bs[4];
+  // Edge functions over sample indices: E_k(i, j) = ea[k] i + eb[k] j + ec[k]
+  // (top-left bias folded in), sample (i, j) covered iff all three are >= 0.
+  int64_t ea[3], eb[3], ec[3];
   double ua, ub, uc, va, vb, vc, za, zb, zc;  // affine attributes in sample coordinates
   bool alphaTest;  // some sample may land on a discarded texel
 };
@@ -103,7 +112,7 @@ namespace {
 
 constexpr int64_t kSub = 256;          // fixed-point steps per coverage sample
 constexpr double kMaxCoord = 1 << 20;  // |sample coordinate| limit (keeps int64 products exact)
-constexpr int64_t kBandSamples = 32768;  // target samples per band (two 8-byte keys each: 512 KB)
+constexpr double kBoundMargin = 1.0 / 64;  // samples (see RenderTriangle::bx)
 
 int64_t floorDiv(int64_t a, int64_t b) {  // b > 0
   int64_t q = a / b;
@@ -111,6 +120,13 @@ int64_t floorDiv(int64_t a, int64_t b) {  // b > 0
   return q;
 }
 int64_t ceilDiv(int64_t a, int64_t b) { return -floorDiv(-a, b); }  // b > 0
+
+/// std::llround for |x| < 2^52, without the library call: x - trunc(x) is exact.
+inline int64_t roundHalfAway(double x) {
+  const int64_t t = static_cast<int64_t>(x);  // truncates
+  const double f = x - static_cast<double>(t);
+  return t + (f >= 0.5 ? 1 : 0) - (f <= -0.5 ? 1 : 0);
+}
 
 /// f(p) = a*x + b*y + c through (p_i, f_i).
 void affine(const double px[3], const double py[3], const double f[3], double area2, double& a, double& b,
@@ -171,9 +187,34 @@ struct TexLevel {
   double scale;  // level texels per level-0 texel
 };
 
+typedef uint16_t U16x8 __attribute__((vector_size(16)));
+typedef float F32x8 __attribute__((vector_size(32)));
+typedef float F32x4v __attribute__((vector_size(16)));
+
 inline F4 fetch(const TexLevel& tex, double u, double v) {
   const int w = tex.width, h = tex.height;
   double x = u * tex.scale - 0.5, y = v * tex.scale - 0.5;
+  if (x >= 0 && y >= 0 && x < w - 1 && y < h - 1) {
+    // Inside: the 2 x 2 texels are two pairs of neighbours in memory (the
+    // same arithmetic as below, in the same order).
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float fx = static_cast<float>(x - ix), fy = static_cast<float>(y - iy);
+    const uint16_t* p = tex.data + (static_cast<size_t>(iy) * w + ix) * 4;
+    U16x8 top, bottom;
+    std::memcpy(&top, p, sizeof top);
+    std::memcpy(&bottom, p + static_cast<size_t>(w) * 4, sizeof bottom);
+    const float gx = 1 - fx;
+    const F32x8 wx = {gx, gx, gx, gx, fx, fx, fx, fx};
+    // Weights (1-fx)(1-fy), fx(1-fy) on top, (1-fx)fy, fx fy below.
+    const F32x8 a = __builtin_convertvector(top, F32x8) * (wx * (1 - fy));
+    const F32x8 b = __builtin_convertvector(bottom, F32x8) * (wx * fy);
+    const F32x4v a0 = {a[0], a[1], a[2], a[3]}, a1 = {a[4], a[5], a[6], a[7]};
+    const F32x4v b0 = {b[0], b[1], b[2], b[3]}, b1 = {b[4], b[5], b[6], b[7]};
+    const F32x4v r = ((a0 + a1) + b0) + b1;
+    F4 out;
+    std::memcpy(&out, &r, sizeof out);
+    return out;
+  }
   x = x > -1.0 ? x : -1.0;
   y = y > -1.0 ? y : -1.0;
   x = x < w - 1 ? x : w - 1;
@@ -256,21 +297,27 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
   tris.reserve(static_cast<size_t>(F.rows()));
   const AlphaMode amode = tex ? alphaMode(opt.alphaCutoff) : AlphaMode::None;
   if (amode == AlphaMode::All) return;
+  const int sShift = s == 1 ? 0 : (s == 2 ? 1 : (s == 4 ? 2 : (s == 8 ? 3 : -1)));  // s = 2^sShift
   const Eigen::Matrix<double, 2, 3>& M = opt.view;
+  // Every vertex to fixed-point sample coordinates once (X, Y; kBad: out of range).
+  constexpr int64_t kBad = std::numeric_limits<int64_t>::min();
+  std::vector<int64_t> fixedXY(static_cast<size_t>(V.rows()) * 2);
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    const double x = V(v, 0), y = V(v, 1);
+    const double sx = (M(0, 0) * x + M(0, 1) * y + M(0, 2)) * s;
+    const double sy = (M(1, 0) * x + M(1, 1) * y + M(1, 2)) * s;
+    const bool inRange = std::abs(sx) <= kMaxCoord && std::abs(sy) <= kMaxCoord;
+    fixedXY[2 * v] = inRange ? roundHalfAway(sx * kSub) : kBad;
+    fixedXY[2 * v + 1] = inRange ? roundHalfAway(sy * kSub) : kBad;
+  }
   for (int f = 0; f < F.rows(); ++f) {
     int64_t X[3], Y[3];
     int vi[3] = {F(f, 0), F(f, 1), F(f, 2)};
     bool ok = true;
     for (int k = 0; k < 3; ++k) {
-      const double x = V(vi[k], 0), y = V(vi[k], 1);
-      const double sx = (M(0, 0) * x + M(0, 1) * y + M(0, 2)) * s;
-      const double sy = (M(1, 0) * x + M(1, 1) * y + M(1, 2)) * s;
-      if (!(std::abs(sx) <= kMaxCoord && std::abs(sy) <= kMaxCoord)) {
-        ok = false;
-        break;
-      }
-      X[k] = std::llround(sx * kSub);
-      Y[k] = std::llround(sy * kSub);
+      X[k] = fixedXY[2 * static_cast<size_t>(vi[k])];
+      Y[k] = fixedXY[2 * static_cast<size_t>(vi[k]) + 1];
+      ok &= X[k] != kBad;
     }
     if (!ok) continue;
     int64_t area2 = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0]);
@@ -281,14 +328,28 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
       std::swap(vi[1], vi[2]);
       area2 = -area2;
     }
-    Tri t;
+    Tri& t = tris.emplace_back();  // built in place; dropped again when it covers nothing
     const int64_t minY = std::min({Y[0], Y[1], Y[2]}), maxY = std::max({Y[0], Y[1], Y[2]});
     const int64_t minX = std::min({X[0], X[1], X[2]}), maxX = std::max({X[0], X[1], X[2]});
     t.j0 = std::max<int64_t>(ceilDiv(minY - kSub / 2, kSub), 0);
     t.j1 = std::min<int64_t>(floorDiv(maxY - kSub / 2, kSub), hs - 1);
     t.i0 = std::max<int64_t>(ceilDiv(minX - kSub / 2, kSub), 0);
     t.i1 = std::min<int64_t>(floorDiv(maxX - kSub / 2, kSub), ws - 1);
-    if (t.j0 > t.j1 || t.i0 > t.i1) continue;  // no sample centre in reach
+    if (t.j0 > t.j1 || t.i0 > t.i1) {  // no sample centre in reach
+      tris.pop_back();
+      continue;
+    }
+    if (sShift >= 0) {
+      t.px0 = static_cast<int32_t>(t.i0) >> sShift;
+      t.px1 = static_cast<int32_t>(t.i1) >> sShift;
+      t.py0 = static_cast<int32_t>(t.j0) >> sShift;
+      t.py1 = static_cast<int32_t>(t.j1) >> sShift;
+    } else {
+      t.px0 = static_cast<int32_t>(t.i0) / s;
+      t.px1 = static_cast<int32_t>(t.i1) / s;
+      t.py0 = static_cast<int32_t>(t.j0) / s;
+      t.py1 = static_cast<int32_t>(t.j1) / s;
+    }
     for (int k = 0; k < 3; ++k) {
       const int n = (k + 1) % 3;
       Edge& e = t.e[k];
@@ -298,10 +359,40 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
       e.dy = Y[n] - Y[k];
       const bool owns = e.dy < 0 || (e.dy == 0 && e.dx > 0);  // top-left rule for this orientation
       e.bias = owns ? 0 : 1;
+      // f at sample centre (i, j) = dx (j kSub + kSub/2 - ay) - dy (i kSub + kSub/2 - ax).
+      t.ea[k] = -e.dy * kSub;
+      t.eb[k] = e.dx * kSub;
+      t.ec[k] = e.dx * (kSub / 2 - e.ay) - e.dy * (kSub / 2 - e.ax) - e.bias;
+    }
+    {
+      // Edge k with ea > 0 bounds the covered sample columns from below,
+      // ea < 0 from above, at i = -(eb j + ec) / ea; taken over a pixel
+      // row's s sample rows and widened by kBoundMargin samples (far above
+      // the floating-point error). Unused slots never bind.
+      int nb[2] = {0, 0};
+      for (int k = 0; k < 3; ++k) {
+        if (t.ea[k] == 0) continue;
+        const int side = t.ea[k] > 0 ? 0 : 1;
+        const double invEa = -1.0 / static_cast<double>(t.ea[k]);
+        const double slope = static_cast<double>(t.eb[k]) * invEa, spread = slope * (s - 1);
+        const double at = static_cast<double>(t.eb[k] * t.j0 + t.ec[k]) * invEa;
+        t.bx[2 * side + nb[side]] =
+            side == 0 ? at + std::min(0.0, spread) - kBoundMargin : at + std::max(0.0, spread) + kBoundMargin;
+        t.bs[2 * side + nb[side]] = slope;
+        ++nb[side];
+      }
+      for (int side = 0; side < 2; ++side)
+        for (; nb[side] < 2; ++nb[side]) {
+          t.bx[2 * side + nb[side]] = side == 0 ? -1e300 : 1e300;
+          t.bs[2 * side + nb[side]] = 0;
+        }
     }
     t.alphaTest = amode == AlphaMode::PerSample;
     if (amode == AlphaMode::Table) {
-      if (faceClass[f] == 2) continue;  // every sample would be discarded
+      if (faceClass[f] == 2) {  // every sample would be discarded
+        tris.pop_back();
+        continue;
+      }
       t.alphaTest = faceClass[f] == 1;
     }
     const double px[3] = {X[0] / double(kSub), X[1] / double(kSub), X[2] / double(kSub)};
@@ -325,7 +416,6 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
       const double fz[3] = {z(vi[0]), z(vi[1]), z(vi[2])};
       affine(px, py, fz, a2, t.za, t.zb, t.zc);
     }
-    tris.push_back(t);
   }
 }
 
@@ -333,6 +423,9 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
 /// triangle's rows) where the triangle covers sample centres lo..hi
 /// (inclusive), 0 <= lo <= hi < ws. Exact: per edge the first/last covered
 /// column is floor(N / d), stepped from row to row as quotient and remainder.
+/// (coverageCount walks triangles with it; the renderer evaluates the same
+/// edge functions per sample in TileJob, and the tests compare both against
+/// the rule.)
 template <class Span>
 void forEachSpan(const Tri& t, int64_t ja, int64_t jb, int64_t ws, Span&& span) {
   if (ja > jb) return;
@@ -396,46 +489,79 @@ void forEachSpan(const Tri& t, int64_t ja, int64_t jb, int64_t ws, Span&& span) 
 /// key is in front and on equal z the lower index wins. Empty: kEmpty.
 constexpr int64_t kEmpty = std::numeric_limits<int64_t>::min();
 
-inline int64_t depthKey(float z) {
-  z += 0.0f;  // -0 -> +0 (equal depths compare equal)
-  int32_t i;
-  std::memcpy(&i, &z, 4);
-  i ^= (i >> 31) & 0x7fffffff;
-  return static_cast<int64_t>(static_cast<uint64_t>(static_cast<uint32_t>(i)) << 32);
-}
-
 inline int32_t keyTriangle(uint64_t key) { return static_cast<int32_t>(~static_cast<uint32_t>(key)); }
 
-/// Inserts key(z0 + i dz) | low into samples 0..n-1, keeping per sample the
-/// two largest keys (k1 >= k2). Branch-free, so the compiler vectorises it.
-inline void insertSpan(int64_t* __restrict k1, int64_t* __restrict k2, int n, double z0, double dz, int64_t low) {
-  for (int i = 0; i < n; ++i) {
-    const int64_t key = depthKey(static_cast<float>(z0 + dz * i)) | low;
-    const int64_t a = k1[i], b = k2[i];
-    k2[i] = std::max(b, std::min(key, a));
-    k1[i] = std::max(a, key);
-  }
-}
-inline void insertSpanConst(int64_t* __restrict k1, int64_t* __restrict k2, int n, int64_t key) {
-  for (int i = 0; i < n; ++i) {
-    const int64_t a = k1[i], b = k2[i];
-    k2[i] = std::max(b, std::min(key, a));
-    k1[i] = std::max(a, key);
-  }
-}
+// ---- 4-lane vectors (GCC/Clang vector extensions: any target compiles them,
+// an AVX2 build gets one register per vector) -------------------------------
+typedef int64_t I64x4 __attribute__((vector_size(32)));
+typedef uint64_t U64x4 __attribute__((vector_size(32)));
+typedef double F64x4 __attribute__((vector_size(32)));
+typedef float F32x4 __attribute__((vector_size(16)));
+typedef int32_t I32x4 __attribute__((vector_size(16)));
+typedef uint32_t U32x4 __attribute__((vector_size(16)));
 
-/// Everything a band needs; run<S>() rasterises and shades one band.
-struct BandJob {
+inline void load4(I64x4& v, const int64_t* p) { std::memcpy(&v, p, sizeof v); }
+inline void store4(int64_t* p, const I64x4& v) { std::memcpy(p, &v, sizeof v); }
+
+/// Where a tile keeps its coverage samples. The tile is tw x th pixels; a
+/// "unit" is one pixel (samples >= 2) or 4 pixels of a row (samples == 1)
+/// and holds g groups of 4 lanes; lane l of group q is the sample at offset
+/// (oi, oj) from the unit's first sample (invalid lanes: padding when
+/// samples^2 is not a multiple of 4). Pixel p (row-major in the tile) keeps
+/// its samples (row-major within the pixel) at slots p * slotsPerPixel + k.
+struct TileLayout {
+  int s = 1, ns = 1;   // samples per axis, per pixel
+  int g = 1, gpx = 1;  // groups per unit, pixels per unit
+  int tw = 32, th = 16;
+  int slotsPerPixel = 1;
+  size_t slots = 0;  // per depth layer
+  int oi[16][4] = {}, oj[16][4] = {};
+  bool valid[16][4] = {};
+
+  explicit TileLayout(int samples) : s(samples), ns(samples * samples) {
+    if (s == 1) {
+      gpx = 4;
+      g = 1;
+      slotsPerPixel = 1;
+      for (int l = 0; l < 4; ++l) {
+        oi[0][l] = l;
+        valid[0][l] = true;
+      }
+    } else {
+      gpx = 1;
+      g = (ns + 3) / 4;
+      slotsPerPixel = 4 * g;
+      for (int q = 0; q < g; ++q)
+        for (int l = 0; l < 4; ++l) {
+          const int k = 4 * q + l;
+          valid[q][l] = k < ns;
+          oi[q][l] = k < ns ? k % s : 0;
+          oj[q][l] = k < ns ? k / s : 0;
+        }
+    }
+    // At most kTileSlots samples per layer (both layers stay in the L1
+    // cache); power-of-two sides.
+    tw = 1 << twShift;
+    while ((static_cast<size_t>(tw) << (thShift + 1)) * slotsPerPixel <= kTileSlots) ++thShift;
+    th = 1 << thShift;
+    slots = static_cast<size_t>(tw) * th * slotsPerPixel;
+  }
+  int twShift = 5, thShift = 0;
+  static constexpr size_t kTileSlots = 2048;
+};
+
+/// Everything the tiles need; run<S>() rasterises and shades one tile.
+struct TileJob {
   const std::vector<Tri>& tris;
   const RenderTexture& tex;
   TexLevel level;  // where colours are looked up
   const RenderOptions& opt;
+  const TileLayout& lay;
   cv::Mat& out;
-  const int32_t* bandStart;
-  const int32_t* bandTris;
-  int bandRows;         // pixel rows per band
-  int64_t ws;           // sample columns
-  size_t layerSamples;  // samples per depth layer in the band buffer
+  const int32_t* tileStart;
+  const int32_t* tileTris;
+  int tilesX;
+  int64_t ws;  // sample columns
   bool useBgImage;
   int bgch;
   F4 bgColor;  // premultiplied, 0..65535 scale
@@ -482,141 +608,286 @@ struct BandJob {
     if (useBgImage) {
       const uint8_t* bgrow = opt.backgroundImage.ptr<uint8_t>(y);
       for (int x = x0; x <= x1; ++x) finish(zero4(), bgrow + x * bgch, orow + 4 * x);
+    } else if ((emptyPx[0] | emptyPx[1] | emptyPx[2] | emptyPx[3]) == 0) {
+      std::memset(orow + 4 * x0, 0, 4 * static_cast<size_t>(x1 - x0 + 1));
     } else {
       for (int x = x0; x <= x1; ++x) std::memcpy(orow + 4 * x, emptyPx, 4);
     }
   }
 
+  /// Inserts triangle ti's samples into the tile at pixel (tx0, ty0), units
+  /// ua..ub of pixel row py (tile-relative unit indices); exact per lane, so
+  /// the units only need to include every covered one.
+  template <int S>
+  void rasterRow(const Tri& t, int64_t low, int tx0, int ty0, int py, int ua, int ub, int64_t* K1, int64_t* K2,
+                 const I64x4* laneE, const F64x4* laneX, const F64x4* laneY) const {
+    const int s = S > 0 ? S : lay.s;
+    const int g = S == 1 ? 1 : (S == 2 ? 1 : lay.g);
+    const int gpx = S == 1 ? 4 : (S >= 2 ? 1 : lay.gpx);
+    const int64_t i = static_cast<int64_t>(tx0 + ua * gpx) * s, j = static_cast<int64_t>(py) * s;
+    int64_t e0 = t.ea[0] * i + t.eb[0] * j + t.ec[0];
+    int64_t e1 = t.ea[1] * i + t.eb[1] * j + t.ec[1];
+    int64_t e2 = t.ea[2] * i + t.eb[2] * j + t.ec[2];
+    const int64_t step = static_cast<int64_t>(s) * gpx;
+    const int64_t d0 = t.ea[0] * step, d1 = t.ea[1] * step, d2 = t.ea[2] * step;
+    const double yc = static_cast<double>(j) + 0.5;
+    double xc = static_cast<double>(static_cast<int64_t>(tx0 + ua * gpx) * s) + 0.5;
+    const double dxc = static_cast<double>(step);
+    const I64x4 emptyV = {kEmpty, kEmpty, kEmpty, kEmpty};
+    const I64x4 lowV = {low, low, low, low};
+    size_t slot = (static_cast<size_t>(py - ty0) * (lay.tw / gpx) + static_cast<size_t>(ua)) * (4 * g);
+    const uint8_t* alphaPlane = tex.alpha.data();
+    const int texW = tex.width;
+    // One group (4 lanes) of samples: coverage mask m (-1 where covered),
+    // sample centres x, y; inserts the depth keys.
+    auto insert = [&](auto alphaTest, const I64x4& covered, const F64x4& x, const F64x4& y, const F64x4& zrow,
+                      size_t at) {
+      I64x4 m = covered;
+      if (alphaTest) {
+        int64_t ml[4];
+        double xl[4], yl[4];
+        std::memcpy(ml, &covered, sizeof ml);
+        std::memcpy(xl, &x, sizeof xl);
+        std::memcpy(yl, &y, sizeof yl);
+        for (int l = 0; l < 4; ++l) {
+          if (!ml[l]) continue;
+          // The nearest texel's alpha: transparent texels hide nothing.
+          const int tx = nearestTexel(t.ua * xl[l] + t.ub * yl[l] + t.uc, tw1);
+          const int ty = nearestTexel(t.va * xl[l] + t.vb * yl[l] + t.vc, th1);
+          if (alphaPlane[static_cast<size_t>(ty) * texW + tx] <= thr) ml[l] = 0;
+        }
+        std::memcpy(&m, ml, sizeof ml);
+      }
+      const F64x4 zd = t.za * x + zrow;  // = za x + (zb y + zc)
+      F32x4 zf = __builtin_convertvector(zd, F32x4);
+      zf += 0.0f;  // -0 -> +0 (equal depths compare equal)
+      I32x4 bits = (I32x4)zf;
+      bits ^= (bits >> 31) & 0x7fffffff;
+      const U64x4 hi = __builtin_convertvector((U32x4)bits, U64x4) << 32;
+      I64x4 key = (I64x4)hi | lowV;
+      key = m != 0 ? key : emptyV;  // kEmpty changes nothing below
+      I64x4 a, b;
+      load4(a, K1 + at);
+      load4(b, K2 + at);
+      const I64x4 keyGreater = key > a;
+      const I64x4 mn = keyGreater ? a : key;
+      store4(K2 + at, mn > b ? mn : b);    // max(b, min(key, a))
+      store4(K1 + at, keyGreater ? key : a);  // max(a, key)
+    };
+    if constexpr (S == 1 || S == 2) {  // one group per unit, kept in registers
+      const I64x4 zero = {0, 0, 0, 0};
+      I64x4 E0 = e0 + laneE[0], E1 = e1 + laneE[1], E2 = e2 + laneE[2];
+      const I64x4 D0 = zero + d0, D1 = zero + d1, D2 = zero + d2;
+      F64x4 x = xc + laneX[0];
+      const F64x4 y = yc + laneY[0], zrow = t.zb * y + t.zc;
+      auto walk = [&](auto alphaTest) {
+        for (int u = ua; u <= ub; ++u, slot += 4) {
+          insert(alphaTest, ((E0 | E1) | E2) >= 0, x, y, zrow, slot);  // -1 where covered
+          E0 += D0;
+          E1 += D1;
+          E2 += D2;
+          x += dxc;
+        }
+      };
+      if (t.alphaTest)
+        walk(std::true_type());
+      else
+        walk(std::false_type());
+    } else {
+      for (int u = ua; u <= ub; ++u, e0 += d0, e1 += d1, e2 += d2, xc += dxc) {
+        for (int q = 0; q < g; ++q, slot += 4) {
+          const I64x4 E = ((e0 + laneE[3 * q]) | (e1 + laneE[3 * q + 1])) | (e2 + laneE[3 * q + 2]);
+          if ((E[0] & E[1] & E[2] & E[3]) < 0) continue;  // no lane covered
+          const F64x4 y = yc + laneY[q];
+          insert(t.alphaTest, E >= 0, xc + laneX[q], y, t.zb * y + t.zc, slot);
+        }
+      }
+    }
+  }
+
   /// S = samples per axis when fixed at compile time, else 0.
   template <int S>
-  void run(int b, int64_t* keys) const {
-    const int s = S > 0 ? S : opt.samples;
-    const int y0 = b * bandRows, y1 = std::min(opt.height, y0 + bandRows);                // pixel rows [y0, y1)
-    const int64_t r0 = static_cast<int64_t>(y0) * s, r1 = static_cast<int64_t>(y1) * s;  // sample rows
-    const int32_t* list = bandTris + bandStart[b];
-    const int nList = bandStart[b + 1] - bandStart[b];
+  void run(int tile, int64_t* keys) const {
+    const int s = S > 0 ? S : lay.s;
+    const int gpx = S == 1 ? 4 : (S >= 2 ? 1 : lay.gpx);
+    const int tx0 = (tile % tilesX) * lay.tw, ty0 = (tile / tilesX) * lay.th;
+    const int tx1 = std::min(opt.width, tx0 + lay.tw) - 1, ty1 = std::min(opt.height, ty0 + lay.th) - 1;
+    const int32_t* list = tileTris + tileStart[tile];
+    const int nList = tileStart[tile + 1] - tileStart[tile];
     if (nList == 0) {
-      for (int y = y0; y < y1; ++y) background(y, 0, opt.width - 1);
+      for (int y = ty0; y <= ty1; ++y) background(y, tx0, tx1);
       return;
     }
-    int64_t* K1 = keys;                 // front layer, row-major band samples
-    int64_t* K2 = keys + layerSamples;  // the layer behind
-    // Pixel columns the band's triangles can reach; only those are cleared and shaded.
-    int64_t c0 = ws, c1 = -1;
-    for (int n = 0; n < nList; ++n) {
-      c0 = std::min(c0, tris[list[n]].i0);
-      c1 = std::max(c1, tris[list[n]].i1);
-    }
-    const int px0 = static_cast<int>(c0 / s), px1 = static_cast<int>(c1 / s);
-    const size_t clearFrom = static_cast<size_t>(px0) * s, clearCount = static_cast<size_t>(px1 - px0 + 1) * s;
-    for (int64_t j = r0; j < r1; ++j) {
-      const size_t at = static_cast<size_t>(j - r0) * ws + clearFrom;
-      std::fill_n(K1 + at, clearCount, kEmpty);
-      std::fill_n(K2 + at, clearCount, kEmpty);
-    }
+    int64_t* K1 = keys;              // front layer
+    int64_t* K2 = keys + lay.slots;  // the layer behind
+    std::fill_n(keys, 2 * lay.slots, kEmpty);
 
     // Pass 1: coverage, transparency discard and the two depth layers.
-    const uint8_t* alphaPlane = tex.alpha.data();
-    const int tw = tex.width;
     for (int n = 0; n < nList; ++n) {
       const int32_t ti = list[n];
       const Tri& t = tris[ti];
       const int64_t low = static_cast<int64_t>(static_cast<uint32_t>(~static_cast<uint32_t>(ti)));
-      forEachSpan(t, std::max(t.j0, r0), std::min(t.j1, r1 - 1), ws, [&](int64_t j, int64_t lo, int64_t hi) {
-        const size_t at = static_cast<size_t>(j - r0) * ws + static_cast<size_t>(lo);
-        int64_t* k1 = K1 + at;
-        int64_t* k2 = K2 + at;
-        const int len = static_cast<int>(hi - lo + 1);
-        const double yc = static_cast<double>(j) + 0.5, x0 = static_cast<double>(lo) + 0.5;
-        const double zv = t.za * x0 + t.zb * yc + t.zc;
-        if (!t.alphaTest) {
-          if (t.za == 0)
-            insertSpanConst(k1, k2, len, depthKey(static_cast<float>(zv)) | low);
-          else
-            insertSpan(k1, k2, len, zv, t.za, low);
-          return;
+      const int pxa = std::max(t.px0, tx0), pxb = std::min(t.px1, tx1);
+      const int pya = std::max(t.py0, ty0), pyb = std::min(t.py1, ty1);
+      if (pxa > pxb || pya > pyb) continue;
+      constexpr int kG = S == 1 || S == 2 ? 1 : 16;
+      I64x4 laneE[3 * kG] = {};
+      F64x4 laneX[kG] = {}, laneY[kG] = {};
+      if (S == 1) {  // lanes: 4 pixels of a row
+        for (int k = 0; k < 3; ++k) {
+          const int64_t A = t.ea[k];
+          laneE[k] = I64x4{0, A, 2 * A, 3 * A};
         }
-        const double u0 = t.ua * x0 + t.ub * yc + t.uc, v0 = t.va * x0 + t.vb * yc + t.vc;
-        for (int i = 0; i < len; ++i) {
-          // The nearest texel's alpha: transparent texels hide nothing.
-          const int tx = nearestTexel(u0 + t.ua * i, tw1), ty = nearestTexel(v0 + t.va * i, th1);
-          if (alphaPlane[static_cast<size_t>(ty) * tw + tx] <= thr) continue;
-          const int64_t key = depthKey(static_cast<float>(zv + t.za * i)) | low;
-          const int64_t a = k1[i], bb = k2[i];
-          k2[i] = std::max(bb, std::min(key, a));
-          k1[i] = std::max(a, key);
+        laneX[0] = F64x4{0, 1, 2, 3};
+        laneY[0] = F64x4{0, 0, 0, 0};
+      } else if (S == 2) {  // lanes: the pixel's 2 x 2 samples
+        for (int k = 0; k < 3; ++k) {
+          const int64_t A = t.ea[k], B = t.eb[k];
+          laneE[k] = I64x4{0, A, B, A + B};
         }
-      });
+        laneX[0] = F64x4{0, 1, 0, 1};
+        laneY[0] = F64x4{0, 0, 1, 1};
+      } else {
+        for (int q = 0; q < lay.g; ++q) {
+          int64_t e[3][4];
+          double lx[4], ly[4];
+          for (int l = 0; l < 4; ++l) {
+            for (int k = 0; k < 3; ++k) e[k][l] = t.ea[k] * lay.oi[q][l] + t.eb[k] * lay.oj[q][l];
+            // Padding lanes: far below zero, never covered (|E| < 2^60).
+            if (!lay.valid[q][l]) e[0][l] = std::numeric_limits<int64_t>::min() / 2;
+            lx[l] = lay.oi[q][l];
+            ly[l] = lay.oj[q][l];
+          }
+          for (int k = 0; k < 3; ++k) std::memcpy(&laneE[3 * q + k], e[k], sizeof e[k]);
+          std::memcpy(&laneX[q], lx, sizeof lx);
+          std::memcpy(&laneY[q], ly, sizeof ly);
+        }
+      }
+      // Per pixel row, a conservative range of units (see Tri::bx).
+      const double dj = static_cast<double>(static_cast<int64_t>(pya) * s - t.j0);
+      double xb[4];
+      for (int m = 0; m < 4; ++m) xb[m] = t.bx[m] + t.bs[m] * dj;
+      const double stepRow[4] = {t.bs[0] * s, t.bs[1] * s, t.bs[2] * s, t.bs[3] * s};
+      const double invSG = 1.0 / (static_cast<double>(s) * gpx);  // samples to units
+      const double uFirst = static_cast<double>((pxa - tx0) / gpx), uLast = static_cast<double>((pxb - tx0) / gpx);
+      const double unitOrigin = static_cast<double>(tx0) * s;
+      for (int py = pya; py <= pyb; ++py) {
+        const double lo = std::max(xb[0], xb[1]), hi = std::min(xb[2], xb[3]);
+        for (int m = 0; m < 4; ++m) xb[m] += stepRow[m];
+        const double ulo = std::max(uFirst, std::floor((lo - unitOrigin) * invSG));
+        const double uhi = std::min(uLast, std::floor((hi - unitOrigin) * invSG));
+        if (!(ulo <= uhi)) continue;
+        rasterRow<S>(t, low, tx0, ty0, py, static_cast<int>(ulo), static_cast<int>(uhi), K1, K2, laneE, laneX, laneY);
+      }
     }
 
     // Pass 2: shade each pixel once per distinct (front, behind) pair among
-    // its samples, at the pixel centre; average over the samples.
+    // its samples, at the pixel centre; average over the samples. Per row:
+    // first list the shading requests (no texture access, so the branches
+    // are cheap), then fetch them in one loop (independent loads overlap),
+    // then composite and store.
     const int ns = s * s;
+    const int spp = S == 1 ? 1 : (S == 2 ? 4 : lay.slotsPerPixel);
+    const float invNs = 1.0f / static_cast<float>(ns);
+    struct Request {
+      int32_t x;  // tile column
+      int32_t front, behind;
+      float weight;  // share of the pixel's samples
+    };
+    constexpr int kMaxRequests = S == 1 ? 32 : (S == 2 ? 32 * 4 : 32 * 64);
+    Request req[kMaxRequests];
+    F4 acc[32];
+    bool covered[32];
     uint64_t did[64];
     int cnt[64];
-    const float invNs = 1.0f / static_cast<float>(ns);
-    for (int y = y0; y < y1; ++y) {
+    for (int y = ty0; y <= ty1; ++y) {
       uint8_t* orow = out.ptr<uint8_t>(y);
       const uint8_t* bgrow = useBgImage ? opt.backgroundImage.ptr<uint8_t>(y) : nullptr;
-      if (px0 > 0) background(y, 0, px0 - 1);
-      if (px1 < opt.width - 1) background(y, px1 + 1, opt.width - 1);
-      const size_t rowAt = static_cast<size_t>(static_cast<int64_t>(y) * s - r0) * ws;
-      const int64_t* s1 = K1 + rowAt;
-      const int64_t* s2 = K2 + rowAt;
       const double cy = (y + 0.5) * s;
-      for (int x = px0; x <= px1; ++x) {
-        const size_t at = static_cast<size_t>(x) * s;
-        const uint32_t f0 = static_cast<uint32_t>(s1[at]), b0 = static_cast<uint32_t>(s2[at]);
+      const size_t rowSlot = static_cast<size_t>(y - ty0) * lay.tw * spp;
+      const int nx = tx1 - tx0 + 1;
+      int nr = 0;
+      for (int i = 0; i < nx; ++i) {
+        const size_t at = rowSlot + static_cast<size_t>(i) * spp;
+        const int64_t* s1 = K1 + at;
+        const int64_t* s2 = K2 + at;
+        const uint32_t f0 = static_cast<uint32_t>(s1[0]), b0 = static_cast<uint32_t>(s2[0]);
         bool uniform = true;
-        for (int bb = 0; bb < s; ++bb)
-          for (int a = 0; a < s; ++a) {
-            const size_t k = at + static_cast<size_t>(bb) * ws + a;
+        if (S == 2) {
+          I64x4 a, b;
+          load4(a, s1);
+          load4(b, s2);
+          const I64x4 d = ((a ^ a[0]) | (b ^ b[0])) << 32;  // the triangle halves differ
+          uniform = (d[0] | d[1] | d[2] | d[3]) == 0;
+        } else {
+          for (int k = 1; k < ns; ++k)
             uniform &= (static_cast<uint32_t>(s1[k]) == f0) & (static_cast<uint32_t>(s2[k]) == b0);
-          }
-        const double cx = (x + 0.5) * s;
-        F4 acc = zero4();
+        }
+        acc[i] = zero4();
+        const int nr0 = nr;
         if (uniform) {
-          if (f0 != 0) acc = shade(keyTriangle(f0), keyTriangle(b0), cx, cy);
+          if (f0 != 0) req[nr++] = {i, keyTriangle(f0), keyTriangle(b0), 1.0f};  // 0 + 1 c = c exactly
+        } else if (S == 2) {
+          // The distinct (front, behind) pairs in order of first appearance, with their counts.
+          uint64_t c[4];
+          for (int k = 0; k < 4; ++k)
+            c[k] = (static_cast<uint64_t>(static_cast<uint32_t>(s1[k])) << 32) | static_cast<uint32_t>(s2[k]);
+          const bool e01 = c[0] == c[1], e02 = c[0] == c[2], e03 = c[0] == c[3];
+          const bool e12 = c[1] == c[2], e13 = c[1] == c[3], e23 = c[2] == c[3];
+          const bool first[4] = {true, !e01, !e02 && !e12, !e03 && !e13 && !e23};
+          const int n[4] = {1 + e01 + e02 + e03, 1 + e12 + e13, 1 + e23, 1};
+          for (int k = 0; k < 4; ++k) {
+            if (!first[k] || (c[k] >> 32) == 0) continue;  // a repeat, or uncovered
+            req[nr++] = {i, keyTriangle(c[k] >> 32), keyTriangle(c[k]), static_cast<float>(n[k]) * invNs};
+          }
         } else {
           int nd = 0;
-          for (int bb = 0; bb < s; ++bb)
-            for (int a = 0; a < s; ++a) {
-              const size_t k = at + static_cast<size_t>(bb) * ws + a;
-              const uint32_t f = static_cast<uint32_t>(s1[k]);
-              if (f == 0) continue;
-              const uint64_t key = (static_cast<uint64_t>(f) << 32) | static_cast<uint32_t>(s2[k]);
-              int m = 0;
-              while (m < nd && did[m] != key) ++m;
-              if (m == nd) {
-                did[m] = key;
-                cnt[m] = 0;
-                ++nd;
-              }
-              ++cnt[m];
+          for (int k = 0; k < ns; ++k) {
+            const uint32_t f = static_cast<uint32_t>(s1[k]);
+            if (f == 0) continue;
+            const uint64_t key = (static_cast<uint64_t>(f) << 32) | static_cast<uint32_t>(s2[k]);
+            int m = 0;
+            while (m < nd && did[m] != key) ++m;
+            if (m == nd) {
+              did[m] = key;
+              cnt[m] = 0;
+              ++nd;
             }
-          for (int m = 0; m < nd; ++m) {
-            const F4 c = shade(keyTriangle(did[m] >> 32), keyTriangle(did[m]), cx, cy);
-            acc = acc + splat(static_cast<float>(cnt[m]) * invNs) * c;
+            ++cnt[m];
           }
+          for (int m = 0; m < nd; ++m)
+            req[nr++] = {i, keyTriangle(did[m] >> 32), keyTriangle(did[m]), static_cast<float>(cnt[m]) * invNs};
         }
-        finish(acc, bgrow ? bgrow + x * bgch : nullptr, orow + 4 * x);
+        covered[i] = nr > nr0;
+      }
+      for (int r = 0; r < nr; ++r) {
+        const Request& q = req[r];
+        const F4 c = shade(q.front, q.behind, (tx0 + q.x + 0.5) * s, cy);
+        acc[q.x] = acc[q.x] + splat(q.weight) * c;
+      }
+      for (int i = 0; i < nx; ++i) {
+        const int x = tx0 + i;
+        if (covered[i] || bgrow)
+          finish(acc[i], bgrow ? bgrow + x * bgch : nullptr, orow + 4 * x);
+        else
+          std::memcpy(orow + 4 * x, emptyPx, 4);
       }
     }
   }
 };
 
 template <int S>
-void runBand(const BandJob& job, int b, int64_t* keys) {
-  job.run<S>(b, keys);
+void runTile(const TileJob& job, int tile, int64_t* keys) {
+  job.run<S>(tile, keys);
 }
 
 #if defined(__GNUC__) && defined(__x86_64__)
-// The same code compiled for AVX2 (wider vectors in insertSpan; no FMA, so
-// the arithmetic and hence the pixels are identical), chosen at run time.
+// The same code compiled for AVX2 (wider vectors; no FMA, so the arithmetic
+// and hence the pixels are identical), chosen at run time.
 #define SKETCHANIM_RENDER_AVX2 1
 template <int S>
-__attribute__((target("avx2"), flatten)) void runBandAvx2(const BandJob& job, int b, int64_t* keys) {
-  job.run<S>(b, keys);
+__attribute__((target("avx2"), flatten)) void runTileAvx2(const TileJob& job, int tile, int64_t* keys) {
+  job.run<S>(tile, keys);
 }
 bool haveAvx2() {
   static const bool yes = __builtin_cpu_supports("avx2");
@@ -625,11 +896,11 @@ bool haveAvx2() {
 #endif
 
 template <int S>
-void runBandBest(const BandJob& job, int b, int64_t* keys) {
+void runTileBest(const TileJob& job, int tile, int64_t* keys) {
 #ifdef SKETCHANIM_RENDER_AVX2
-  if (haveAvx2()) return runBandAvx2<S>(job, b, keys);
+  if (haveAvx2()) return runTileAvx2<S>(job, tile, keys);
 #endif
-  runBand<S>(job, b, keys);
+  runTile<S>(job, tile, keys);
 }
 
 }  // namespace
@@ -664,27 +935,30 @@ cv::Mat MeshRenderer::render(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& 
   setupTriangles(V, F, &UV, &texture, faceClass_.data(), z, opt, tris_);
   const std::vector<Tri>& tris = tris_;
 
-  // Bands of whole pixel rows, ~kBandSamples samples each; triangles binned
-  // by the bands their sample rows touch (in triangle order).
-  const int bandRows = static_cast<int>(std::clamp<int64_t>(kBandSamples / (ws * s), 1, opt.height));  // pixel rows
-  const int64_t bandSampleRows = static_cast<int64_t>(bandRows) * s;
-  const int nBands = (opt.height + bandRows - 1) / bandRows;
-  bandStart_.assign(static_cast<size_t>(nBands) + 1, 0);
+  // Tiles of tw x th pixels (both depth layers of a tile fit in the L1
+  // cache); triangles binned by the tiles their pixel boxes touch.
+  const TileLayout lay(s);
+  const int tilesX = (opt.width + lay.tw - 1) / lay.tw, tilesY = (opt.height + lay.th - 1) / lay.th;
+  const int nTiles = tilesX * tilesY;
+  tileStart_.assign(static_cast<size_t>(nTiles) + 1, 0);
+  const int shx = lay.twShift, shy = lay.thShift;
   for (const Tri& t : tris)
-    for (int64_t b = t.j0 / bandSampleRows; b <= t.j1 / bandSampleRows; ++b) ++bandStart_[b + 1];
-  for (int b = 0; b < nBands; ++b) bandStart_[b + 1] += bandStart_[b];
-  bandTris_.resize(static_cast<size_t>(bandStart_[nBands]));
+    for (int ty = t.py0 >> shy; ty <= t.py1 >> shy; ++ty)
+      for (int tx = t.px0 >> shx; tx <= t.px1 >> shx; ++tx) ++tileStart_[ty * tilesX + tx + 1];
+  for (int b = 0; b < nTiles; ++b) tileStart_[b + 1] += tileStart_[b];
+  tileTris_.resize(static_cast<size_t>(tileStart_[nTiles]));
   {
-    std::vector<int32_t> fill(bandStart_.begin(), bandStart_.end() - 1);
-    for (size_t ti = 0; ti < tris.size(); ++ti)
-      for (int64_t b = tris[ti].j0 / bandSampleRows; b <= tris[ti].j1 / bandSampleRows; ++b)
-        bandTris_[fill[b]++] = static_cast<int32_t>(ti);
+    std::vector<int32_t> fill(tileStart_.begin(), tileStart_.end() - 1);
+    for (size_t ti = 0; ti < tris.size(); ++ti) {
+      const Tri& t = tris[ti];
+      for (int ty = t.py0 >> shy; ty <= t.py1 >> shy; ++ty)
+        for (int tx = t.px0 >> shx; tx <= t.px1 >> shx; ++tx) tileTris_[fill[ty * tilesX + tx]++] = static_cast<int32_t>(ti);
+    }
   }
 
-  const int nThreads = opt.threads == 2 && nBands >= 2 ? 2 : 1;
-  const size_t layerSamples = static_cast<size_t>(ws * bandSampleRows);
+  const int nThreads = opt.threads == 2 && nTiles >= 2 ? 2 : 1;
   for (int k = 0; k < nThreads; ++k)
-    if (keys_[k].size() < 2 * layerSamples) keys_[k].resize(2 * layerSamples);
+    if (keys_[k].size() < 2 * lay.slots) keys_[k].resize(2 * lay.slots);
 
   cv::Mat out(opt.height, opt.width, CV_8UC4);
   const cv::Scalar& bgc = opt.backgroundColor;
@@ -704,16 +978,16 @@ cv::Mat MeshRenderer::render(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& 
       level = TexLevel{tl.bgraPremultiplied.data(), tl.width, tl.height, std::ldexp(1.0, -L)};
     }
   }
-  BandJob job{tris,
+  TileJob job{tris,
               texture,
               level,
               opt,
+              lay,
               out,
-              bandStart_.data(),
-              bandTris_.data(),
-              bandRows,
+              tileStart_.data(),
+              tileTris_.data(),
+              tilesX,
               ws,
-              layerSamples,
               useBgImage,
               useBgImage ? opt.backgroundImage.channels() : 0,
               make4(static_cast<float>(bgc[0] * ka), static_cast<float>(bgc[1] * ka), static_cast<float>(bgc[2] * ka),
@@ -724,23 +998,21 @@ cv::Mat MeshRenderer::render(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& 
               texture.height - 1.0};
   job.finish(zero4(), nullptr, job.emptyPx);  // the plain background pixel
 
-  auto runBands = [&](int first, int step, int64_t* keys) {
-    for (int b = first; b < nBands; b += step) {
+  auto runTiles = [&](int first, int step, int64_t* keys) {
+    for (int b = first; b < nTiles; b += step) {
       switch (s) {
-        case 1: runBandBest<1>(job, b, keys); break;
-        case 2: runBandBest<2>(job, b, keys); break;
-        case 3: runBandBest<3>(job, b, keys); break;
-        case 4: runBandBest<4>(job, b, keys); break;
-        default: runBandBest<0>(job, b, keys); break;
+        case 1: runTileBest<1>(job, b, keys); break;
+        case 2: runTileBest<2>(job, b, keys); break;
+        default: runTileBest<0>(job, b, keys); break;
       }
     }
   };
   if (nThreads == 2) {
-    std::thread worker([&] { runBands(1, 2, keys_[1].data()); });
-    runBands(0, 2, keys_[0].data());
+    std::thread worker([&] { runTiles(1, 2, keys_[1].data()); });
+    runTiles(0, 2, keys_[0].data());
     worker.join();
   } else {
-    runBands(0, 1, keys_[0].data());
+    runTiles(0, 1, keys_[0].data());
   }
   return out;
 }

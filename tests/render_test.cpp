@@ -534,3 +534,263 @@ TEST(Render, DownscaledFineDetailDoesNotAlias) {
   EXPECT_EQ(odd.levels.back().height, 1);
   EXPECT_EQ(odd.levels.back().bgraPremultiplied[1], 99 * 257);
 }
+
+namespace {
+
+// A deliberately simple renderer that follows the contract in render.h
+// literally, one coverage sample at a time: vertices snapped to 1/256 of a
+// sample, exact edge functions with the top-left rule, nearest-texel
+// transparency test at level 0, the two largest (z, -index) per sample,
+// shading at the pixel centre per distinct (front, behind) pair from the
+// mip level, front over behind, averaged, composited, straight alpha.
+cv::Mat referenceRender(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const Eigen::MatrixX2d& UV,
+                        const Eigen::VectorXd& z, const RenderTexture& tex, const RenderOptions& opt) {
+  const int s = opt.samples, ws = opt.width * s, hs = opt.height * s;
+  struct RefTri {
+    int64_t X[3], Y[3];
+    int v[3];
+    bool ok = false;
+  };
+  std::vector<RefTri> tris(static_cast<size_t>(F.rows()));
+  for (int f = 0; f < F.rows(); ++f) {
+    RefTri& t = tris[static_cast<size_t>(f)];
+    for (int k = 0; k < 3; ++k) {
+      t.v[k] = F(f, k);
+      const Eigen::Vector2d p = opt.view * V.row(t.v[k]).transpose().homogeneous();
+      t.X[k] = std::llround(p.x() * s * 256);
+      t.Y[k] = std::llround(p.y() * s * 256);
+    }
+    const int64_t area = (t.X[1] - t.X[0]) * (t.Y[2] - t.Y[0]) - (t.Y[1] - t.Y[0]) * (t.X[2] - t.X[0]);
+    if (area == 0) continue;
+    if (area < 0) {
+      std::swap(t.X[1], t.X[2]);
+      std::swap(t.Y[1], t.Y[2]);
+      std::swap(t.v[1], t.v[2]);
+    }
+    t.ok = true;
+  }
+  // Barycentric weights of a point (in fixed-point sample units) in triangle t.
+  auto bary = [](const RefTri& t, double px, double py, double w[3]) {
+    const double x0 = t.X[0], y0 = t.Y[0], x1 = t.X[1], y1 = t.Y[1], x2 = t.X[2], y2 = t.Y[2];
+    const double a = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0);
+    w[1] = ((px - x0) * (y2 - y0) - (py - y0) * (x2 - x0)) / a;
+    w[2] = ((x1 - x0) * (py - y0) - (y1 - y0) * (px - x0)) / a;
+    w[0] = 1 - w[1] - w[2];
+  };
+  auto covers = [](const RefTri& t, int64_t px, int64_t py) {
+    for (int k = 0; k < 3; ++k) {
+      const int n = (k + 1) % 3;
+      const int64_t dx = t.X[n] - t.X[k], dy = t.Y[n] - t.Y[k];
+      const int64_t e = dx * (py - t.Y[k]) - dy * (px - t.X[k]);
+      const bool owns = dy < 0 || (dy == 0 && dx > 0);
+      if (e < (owns ? 0 : 1)) return false;
+    }
+    return true;
+  };
+  // Mip level and bilinear lookup (premultiplied, 0..65535).
+  const double det = std::abs(opt.view(0, 0) * opt.view(1, 1) - opt.view(0, 1) * opt.view(1, 0));
+  const double r = 1 / std::sqrt(det);
+  int L = r >= 2 ? static_cast<int>(std::floor(std::log2(r))) : 0;
+  L = std::min<int>(L, static_cast<int>(tex.levels.size()));
+  const int lw = L == 0 ? tex.width : tex.levels[L - 1].width, lh = L == 0 ? tex.height : tex.levels[L - 1].height;
+  const uint16_t* ld = L == 0 ? tex.bgraPremultiplied.data() : tex.levels[L - 1].bgraPremultiplied.data();
+  auto fetch = [&](double u, double v, double out[4]) {
+    const double x = u / (1 << L) - 0.5, y = v / (1 << L) - 0.5;
+    const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
+    const double fx = x - ix, fy = y - iy;
+    for (int c = 0; c < 4; ++c) out[c] = 0;
+    for (int dy = 0; dy < 2; ++dy)
+      for (int dx = 0; dx < 2; ++dx) {
+        const int tx = std::clamp(ix + dx, 0, lw - 1), ty = std::clamp(iy + dy, 0, lh - 1);
+        const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+        for (int c = 0; c < 4; ++c) out[c] += w * ld[(static_cast<size_t>(ty) * lw + tx) * 4 + c];
+      }
+  };
+  auto attr = [&](const RefTri& t, double px, double py, double& u, double& v, double& depth) {
+    double w[3];
+    bary(t, px, py, w);
+    u = v = depth = 0;
+    for (int k = 0; k < 3; ++k) {
+      u += w[k] * UV(t.v[k], 0);
+      v += w[k] * UV(t.v[k], 1);
+      depth += w[k] * (z.size() ? z(t.v[k]) : 0.0);
+    }
+  };
+  std::vector<std::pair<int, int>> layers(static_cast<size_t>(ws) * hs, {-1, -1});  // (front, behind)
+  for (int j = 0; j < hs; ++j)
+    for (int i = 0; i < ws; ++i) {
+      const int64_t px = int64_t(i) * 256 + 128, py = int64_t(j) * 256 + 128;
+      std::pair<float, int> best(-INFINITY, -1), second(-INFINITY, -1);  // (z, index); larger z, then lower index
+      auto better = [](const std::pair<float, int>& a, const std::pair<float, int>& b) {
+        return b.second < 0 || a.first > b.first || (a.first == b.first && a.second < b.second);
+      };
+      for (size_t f = 0; f < tris.size(); ++f) {
+        const RefTri& t = tris[f];
+        if (!t.ok || !covers(t, px, py)) continue;
+        double u, v, depth;
+        attr(t, double(px), double(py), u, v, depth);
+        const int tx = std::clamp(static_cast<int>(u), 0, tex.width - 1);
+        const int ty = std::clamp(static_cast<int>(v), 0, tex.height - 1);
+        if (u >= 0 && v >= 0 && tex.alpha[static_cast<size_t>(ty) * tex.width + tx] <= opt.alphaCutoff) continue;
+        if (u < 0 || v < 0) {  // clamped to texel 0
+          const int cx = u < 0 ? 0 : tx, cy = v < 0 ? 0 : ty;
+          if (tex.alpha[static_cast<size_t>(cy) * tex.width + cx] <= opt.alphaCutoff) continue;
+        }
+        const std::pair<float, int> cand(static_cast<float>(depth), static_cast<int>(f));
+        if (better(cand, best)) {
+          second = best;
+          best = cand;
+        } else if (better(cand, second)) {
+          second = cand;
+        }
+      }
+      layers[static_cast<size_t>(j) * ws + i] = {best.second, second.second};
+    }
+  cv::Mat out(opt.height, opt.width, CV_8UC4);
+  for (int y = 0; y < opt.height; ++y)
+    for (int x = 0; x < opt.width; ++x) {
+      const double cx = (x + 0.5) * s * 256, cy = (y + 0.5) * s * 256;
+      double acc[4] = {0, 0, 0, 0};
+      for (int b = 0; b < s; ++b)
+        for (int a = 0; a < s; ++a) {
+          const auto [front, behind] = layers[static_cast<size_t>(y * s + b) * ws + x * s + a];
+          if (front < 0) continue;
+          double c[4], d[4], u, v, depth;
+          attr(tris[front], cx, cy, u, v, depth);
+          fetch(u, v, c);
+          if (behind >= 0) {
+            attr(tris[behind], cx, cy, u, v, depth);
+            fetch(u, v, d);
+            for (int k = 0; k < 4; ++k) c[k] += (1 - c[3] / 65535) * d[k];
+          }
+          for (int k = 0; k < 4; ++k) acc[k] += c[k] / (s * s);
+        }
+      if (!opt.transparent) {
+        const cv::Scalar& bg = opt.backgroundColor;
+        const double ka = bg[3] / 255 * 257;
+        const double bgp[4] = {bg[0] * ka, bg[1] * ka, bg[2] * ka, bg[3] * 257};
+        for (int k = 0; k < 4; ++k) acc[k] += (1 - acc[3] / 65535) * bgp[k];
+      }
+      cv::Vec4b& p = out.at<cv::Vec4b>(y, x);
+      if (acc[3] <= 0) {
+        p = cv::Vec4b(0, 0, 0, 0);
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) p[k] = cv::saturate_cast<uint8_t>(acc[k] * 255 / acc[3]);
+      p[3] = cv::saturate_cast<uint8_t>(acc[3] / 257);
+    }
+  return out;
+}
+
+}  // namespace
+
+TEST(Render, MatchesAPlainPerSampleReference) {
+  // Two overlapping textured sheets at crossing depths (the second one
+  // rotated, partly in front and partly behind), a texture with transparent
+  // holes and soft alpha, drawn straight, enlarged and shrunk (mip level),
+  // with 1, 2 and 3 samples per axis.
+  cv::Mat texBgra = randomTexture(96, 80, true, 31);
+  cv::GaussianBlur(texBgra, texBgra, cv::Size(5, 5), 1.2);
+  for (int y = 0; y < 80; ++y)
+    for (int x = 0; x < 96; ++x) {
+      uint8_t& a = texBgra.at<cv::Vec4b>(y, x)[3];
+      const double d = std::hypot(x - 60.0, y - 30.0);
+      a = d < 9 ? 0 : static_cast<uint8_t>(std::clamp(20.0 * (d - 9), 0.0, 255.0));  // a hole with a soft rim
+    }
+  const RenderTexture tex = prepareTexture(texBgra);
+  Eigen::MatrixX2d Va, Vb;
+  Eigen::MatrixX3i Fa, Fb;
+  gridMesh(4, 4, 92, 76, 9, 8, 0.35, 12, Va, Fa);
+  gridMesh(20, 10, 80, 70, 6, 6, 0.3, 13, Vb, Fb);
+  Eigen::MatrixX2d V(Va.rows() + Vb.rows(), 2), UV(Va.rows() + Vb.rows(), 2);
+  V << Va, Vb;
+  UV << Va, Vb;
+  const Eigen::Rotation2Dd rot(0.5);
+  for (Eigen::Index v = Va.rows(); v < V.rows(); ++v)
+    V.row(v) = (rot * (Vb.row(v - Va.rows()).transpose() - Eigen::Vector2d(50, 40)) + Eigen::Vector2d(52, 38)).transpose();
+  Eigen::MatrixX3i F(Fa.rows() + Fb.rows(), 3);
+  F << Fa, (Fb.array() + static_cast<int>(Va.rows())).matrix();
+  Eigen::VectorXd z(V.rows());
+  for (Eigen::Index v = 0; v < V.rows(); ++v) z(v) = v < Va.rows() ? 0.01 * V(v, 0) : 1.0 - 0.02 * (V(v, 1) - 10);
+  struct Case {
+    double scale;
+    int size, samples;
+    bool transparent;
+  };
+  for (const Case& c : {Case{1.0, 100, 2, true}, Case{1.3, 130, 2, false}, Case{0.3, 32, 2, true},
+                        Case{1.0, 100, 1, true}, Case{0.45, 48, 3, false}, Case{0.25, 26, 5, true}}) {
+    RenderOptions opt;
+    opt.width = opt.height = c.size;
+    opt.samples = c.samples;
+    opt.transparent = c.transparent;
+    opt.backgroundColor = cv::Scalar(30, 200, 120, 255);
+    opt.view << c.scale, 0.02 * c.scale, 1.3, -0.01 * c.scale, c.scale, 0.7;
+    const cv::Mat want = referenceRender(V, F, UV, z, tex, opt);
+    for (int threads : {1, 2}) {
+      opt.threads = threads;
+      const cv::Mat got = renderMesh(V, F, UV, z, tex, opt);
+      int within1 = 0, worst = 0;
+      for (int y = 0; y < c.size; ++y)
+        for (int x = 0; x < c.size; ++x) {
+          const cv::Vec4b p = got.at<cv::Vec4b>(y, x), q = want.at<cv::Vec4b>(y, x);
+          int d = std::abs(p[3] - q[3]);
+          // Straight colour of faint pixels is ill-conditioned: compare premultiplied there.
+          for (int k = 0; k < 3; ++k) d = std::max(d, static_cast<int>(std::abs(p[k] * p[3] - q[k] * q[3]) / 255.0 + 0.5));
+          worst = std::max(worst, d);
+          within1 += d <= 1 ? 1 : 0;
+        }
+      const double share = within1 / double(c.size * c.size);
+      EXPECT_GE(share, 0.999) << "scale " << c.scale << " samples " << c.samples << " threads " << threads;
+      EXPECT_LE(worst, 16) << "scale " << c.scale << " samples " << c.samples;
+    }
+  }
+}
+
+TEST(Render, SameInputsSameBytes) {
+  const cv::Mat texBgra = randomTexture(64, 64, true, 5);
+  const RenderTexture tex = prepareTexture(texBgra);
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(2, 3, 62, 60, 9, 9, 0.35, 4, V, F);
+  const Eigen::VectorXd z = V.col(1) / 7.0;
+  for (int samples : {1, 2, 3, 4}) {
+    RenderOptions opt;
+    opt.width = 70;
+    opt.height = 67;
+    opt.samples = samples;
+    MeshRenderer r;
+    const cv::Mat a = r.render(V, F, V, z, tex, opt);
+    const cv::Mat b = r.render(V, F, V, z, tex, opt);
+    opt.threads = 2;
+    const cv::Mat c = renderMesh(V, F, V, z, tex, opt);
+    ASSERT_EQ(cv::norm(a, b, cv::NORM_INF), 0) << samples;
+    ASSERT_EQ(cv::norm(a, c, cv::NORM_INF), 0) << samples;
+  }
+}
+
+TEST(Render, EdgesThroughSampleCentresFollowTheTopLeftRule) {
+  // A grid whose outline and inner lines pass exactly through sample centres
+  // (at 2x2 and 1x1 samples): which of those samples are drawn is decided by
+  // the top-left rule alone, and the renderer must agree with the reference.
+  const RenderTexture tex = prepareTexture(randomTexture(64, 48, false, 17));
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(5.25, 4.75, 45.25, 36.75, 8, 8, 0, 1, V, F);  // cells 5 x 4 px
+  for (int samples : {1, 2}) {
+    RenderOptions opt;
+    opt.width = 52;
+    opt.height = 44;
+    opt.samples = samples;
+    if (samples == 1) opt.view << 1, 0, 0.25, 0, 1, -0.25;  // outline on pixel centres
+    const cv::Mat want = referenceRender(V, F, V, Eigen::VectorXd(), tex, opt);
+    const cv::Mat got = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+    EXPECT_LE(maxAbsDiff(got, want), 1) << samples;
+    // The outline's samples: the top and left edges are drawn, the bottom and
+    // right ones not. 2x2: the left edge x = 5.25 holds pixel 5's left
+    // samples, the top edge y = 4.75 pixel row 4's lower ones, and so on.
+    EXPECT_EQ(got.at<cv::Vec4b>(20, 5)[3], 255) << samples;           // left
+    EXPECT_EQ(got.at<cv::Vec4b>(4, 20)[3], samples == 1 ? 255 : 128);  // top
+    EXPECT_EQ(got.at<cv::Vec4b>(20, 45)[3], 0) << samples;            // right
+    EXPECT_EQ(got.at<cv::Vec4b>(36, 20)[3], samples == 1 ? 0 : 128) << samples;  // bottom
+  }
+}

@@ -25,16 +25,22 @@
 // antialiasing) and composited over the background.
 //
 // How it is fast (the result does not depend on it): the frame is cut into
-// horizontal bands of about 32k samples, each rasterised and shaded while its
-// z-buffer sits in cache; a triangle's span on each sample row comes from an
-// incremental exact integer division (no per-sample edge tests); the two
-// depth layers are 64-bit keys (depth bits, then ~triangle index) kept with
-// branch-free min/max (vectorised; an AVX2 build of the same code is picked
-// at run time, no FMA, so the pixels are identical); a triangle whose texels
-// are all opaque (summed-area table, cached per texture and mesh) skips the
-// per-sample transparency test and one whose texels are all transparent is
-// dropped; a pixel whose samples all hold the same (front, behind) pair is
-// shaded once; texels are 16-bit premultiplied, blended 4 channels at a time.
+// tiles of 32 x 16 pixels (2x2 samples; 32 x 64 at 1x1), whose two depth
+// layers (2 x 2048 samples of 8 bytes) stay in the L1 cache; triangles are
+// binned by the tiles their pixel boxes touch. Samples are stored pixel by
+// pixel, so one 4-lane vector holds a pixel's 2x2 samples (or 4 pixels at
+// 1x1): per pixel row of a triangle a conservative column range comes from
+// its edges' slopes, and over it the three exact integer edge functions, the
+// depth keys and the two-layer insert are evaluated 4 lanes at a time,
+// branch-free (GCC/Clang vector extensions; an AVX2 build of the same code
+// is picked at run time, no FMA, so the pixels are identical). The depth
+// layers are 64-bit keys (depth bits, then ~triangle index). A triangle whose
+// texels are all opaque (summed-area table, cached per texture and mesh)
+// skips the per-sample transparency test and one whose texels are all
+// transparent is dropped; a pixel whose samples all hold the same (front,
+// behind) pair is shaded once (texture fetched once per pixel), edge pixels
+// once per distinct pair; texels are 16-bit premultiplied, two neighbours
+// converted and blended with one 8-float operation.
 #pragma once
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -98,7 +104,7 @@ struct RenderOptions {
   /// only fully transparent texels (the margin between a mesh edge and the
   /// drawn stroke) are see-through.
   double alphaCutoff = 0;
-  /// Threads (1 or 2) over horizontal bands of rows; the result does not
+  /// Threads (1 or 2) over tiles of the frame; the result does not
   /// depend on it. Default 1 (the pipeline parallelises over frames).
   int threads = 1;
 };
@@ -107,7 +113,7 @@ namespace detail {
 struct RenderTriangle;  // set-up triangle (src/render.cpp)
 }
 
-/// Renders frames, keeping its scratch buffers (triangles, bands, a band's
+/// Renders frames, keeping its scratch buffers (triangles, tiles, a tile's
 /// two depth layers) between calls: use one per thread for a frame sequence.
 /// The output depends only on the arguments, never on earlier calls.
 class MeshRenderer {
@@ -131,8 +137,8 @@ class MeshRenderer {
   uint64_t faceClassTexture_ = 0;
   Eigen::MatrixX3i faceClassF_;
   Eigen::MatrixX2d faceClassUV_;
-  std::vector<int32_t> bandStart_, bandTris_;
-  std::vector<int64_t> keys_[2];  // per thread: a band's two depth layers (front, then behind)
+  std::vector<int32_t> tileStart_, tileTris_;  // triangle indices binned per tile (tileStart_: offsets)
+  std::vector<int64_t> keys_[2];  // per thread: a tile's two depth layers (front, then behind)
 };
 
 /// Renders the mesh (a one-off MeshRenderer).
