@@ -9,9 +9,6 @@
 
 namespace sketchanim::app::studio {
 
-/// CRC-32 (IEEE 802.3, the ZIP/PNG polynomial), continuing from crc.
-std::uint32_t crc32(const void* data, std::size_t size, std::uint32_t crc = 0);
-
 struct ZipEntry {
   std::string name;  ///< name inside the archive (ASCII, '/' separated)
   std::string path;  ///< file to store

@@ -1,5 +1,7 @@
 #include "sketchanim/fs_util.h"
 
+#include <array>
+
 #include <unistd.h>
 
 #include <atomic>
@@ -99,6 +101,22 @@ void writeTextFileAtomic(const std::string& path, const std::string& text) {
       throw inputError(path, std::string("write failed: ") + std::strerror(err ? err : EIO));
   }
   out.commit();
+}
+
+std::uint32_t crc32(const void* data, std::size_t size, std::uint32_t crc) {
+  static const std::array<std::uint32_t, 256> table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t n = 0; n < 256; ++n) {
+      std::uint32_t c = n;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[n] = c;
+    }
+    return t;
+  }();
+  const auto* p = static_cast<const unsigned char*>(data);
+  crc = ~crc;
+  for (std::size_t i = 0; i < size; ++i) crc = table[(crc ^ p[i]) & 0xFF] ^ (crc >> 8);
+  return ~crc;
 }
 
 }  // namespace sketchanim

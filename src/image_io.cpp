@@ -43,21 +43,6 @@ std::uint32_t le32(const Bytes& b, std::size_t i) {
 }
 std::uint8_t u8(const Bytes& b, std::size_t i) { return std::uint8_t(b[i]); }
 
-/// CRC-32 (ISO 3309, as PNG uses it) of n bytes.
-std::uint32_t crc32(const char* data, std::size_t n) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (std::size_t i = 0; i < n; ++i) c = table[(c ^ std::uint8_t(data[i])) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
 
 /// Catches what the codec libraries print on stderr while decoding (libpng's
 /// "libpng error: ...", libjpeg's "Corrupt JPEG data: ..."), so that a bad file

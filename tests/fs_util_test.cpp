@@ -120,3 +120,10 @@ TEST(ReadTextFile, ClearErrors) {
   EXPECT_THROW(readTextFile((dir / "big.txt").string(), 10), InputError);
   EXPECT_EQ(readTextFile((dir / "big.txt").string()).size(), 100u);
 }
+
+TEST(Crc32, CheckValueAndIncremental) {
+  const std::string s = "123456789";
+  EXPECT_EQ(sketchanim::crc32(s.data(), s.size()), 0xCBF43926u);  // the standard check value
+  EXPECT_EQ(sketchanim::crc32(s.data() + 4, 5, sketchanim::crc32(s.data(), 4)), 0xCBF43926u);
+  EXPECT_EQ(sketchanim::crc32(nullptr, 0), 0u);
+}

@@ -2,6 +2,8 @@
 // the target folder, renamed when complete), refusing to overwrite inputs,
 // reading whole text files with clear errors.
 #pragma once
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -46,5 +48,9 @@ class AtomicOutput {
 /// Writes text to path atomically (AtomicOutput). Throws InputError on failure
 /// (missing folder, read-only folder, disk full).
 void writeTextFileAtomic(const std::string& path, const std::string& text);
+
+/// CRC-32 (ISO 3309 / IEEE 802.3, the PNG and ZIP checksum) of size bytes,
+/// continuing from crc (0 to start): crc32(b, m, crc32(a, n)) == crc32(a+b).
+std::uint32_t crc32(const void* data, std::size_t size, std::uint32_t crc = 0);
 
 }  // namespace sketchanim
