@@ -33,7 +33,7 @@ browser_deps() {
   [ -d "$dir/node_modules/playwright-core" ] && return 0
   if ! command -v npm >/dev/null 2>&1; then echo "setup: npm missing: browser test unavailable" >&2; return 0; fi
   echo "setup: installing the browser test's npm packages (tests/browser)"
-  (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error) ||
+  (cd "$dir" && timeout 600 npm ci --no-audit --no-fund --loglevel=error) ||
     echo "setup: npm ci failed (no access to the npm registry?): the browser test will be skipped" >&2
 }
 
