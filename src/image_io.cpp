@@ -294,6 +294,12 @@ LoadedImage loadImageFromMemory(std::string b, const std::string& path, const Im
   ImageHeader h = parseHeader(path, b);
   checkLimits(path, h, limits);
   if (h.format == "png") checkPngChecksums(path, b);
+  // OpenCV picks its decoder by signature, not by the format we identified,
+  // and its DICOM decoder (GDCM) claims any file with "DICM" at byte 128 and
+  // aborts the process on a malformed one (found by fuzz_image): refuse such
+  // a file instead of handing it over.
+  if (b.size() >= 132 && b.compare(128, 4, "DICM") == 0)
+    throw inputError(path, "not a " + h.format + " image that can be read safely (it also carries a DICOM signature)");
 
   cv::Mat buf(1, int(b.size()), CV_8UC1, b.data());
   // JPEG has no alpha: decode as colour so that EXIF orientation is applied.

@@ -224,3 +224,18 @@ TEST(ImageIo, GifIsPointedToTheVideoReader) {
 
 }  // namespace
 }  // namespace sketchanim
+
+// Found by fuzz_image: a 135-byte "WebP" with "DICM" at byte 128 made OpenCV
+// hand it to GDCM, which failed an assertion and aborted the process (and
+// the studio loads uploads in-process). It is refused with a clear error now.
+TEST(ImageIo, WebpHeaderWithDicomSignatureIsRefusedNotAborted) {
+  std::string bytes = std::string("RIFF\x14\x00\x00\x00WEBPVP8X", 16) + std::string("WE", 2);
+  bytes.resize(128, '\0');
+  bytes += std::string("DICM\x9b\x7b\x40", 7);
+  try {
+    sketchanim::loadImageFromMemory(bytes, "x.webp");
+    FAIL() << "accepted";
+  } catch (const sketchanim::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("x.webp"), std::string::npos) << e.what();
+  }
+}
