@@ -405,7 +405,7 @@ TEST(Studio, SketchUploadIsCheckedByContent) {
 }
 
 TEST(Studio, LimitsGiveTheRightStatus) {
-  Server s({"--max-image-mb", "1", "--max-video-mb", "1", "--max-projects", "2", "--ttl", "2"});
+  Server s({"--max-image-mb", "1", "--max-video-mb", "1", "--max-projects", "2", "--ttl", "6"});
   ASSERT_TRUE(s.running());
   const std::string id = s.newProject();
   std::string big = "\x89PNG\r\n\x1a\n" + std::string(2u << 20, 'x');
@@ -425,10 +425,16 @@ TEST(Studio, LimitsGiveTheRightStatus) {
   EXPECT_EQ(full.status, 503);
   EXPECT_NE(full.js().value("error", "").find("--max-projects"), std::string::npos) << full.body;
 
-  // Idle projects expire (--ttl 2; the janitor looks every second here).
-  std::this_thread::sleep_for(std::chrono::milliseconds(4000));
+  // Idle projects expire (--ttl 6, long enough for the checks above on a
+  // loaded machine; the janitor looks every 1.5 s here). Poll without touching
+  // them: creating a project is refused (503) until one has expired.
+  int created = 503;
+  for (int i = 0; i < 100 && created != 201; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    created = s.post("/api/projects").status;
+  }
+  EXPECT_EQ(created, 201);
   EXPECT_EQ(s.get("/api/projects/" + id).status, 404);
-  EXPECT_EQ(s.post("/api/projects").status, 201);
 }
 
 TEST(Studio, RefusesForeignHostAndOrigin) {
