@@ -64,6 +64,9 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
 
   PipelineOptions opt;
   opt.track.mode = trackerModeFromString(a.tracker);
+  // The fast preset also segments frame 0 at a lower working size (half
+  // GrabCut's time; the same mean IoU on the synthetic frames, see segment.h).
+  if (opt.track.mode == TrackerMode::Fast) opt.frameSegment.maxSide = 256;
   opt.motion.scaleBones = a.scaleBones == "on";
   opt.size = a.size;
   opt.fps = a.fps;
@@ -125,7 +128,7 @@ Registrar reg("animate", "Animate a sketch with the motion of a video (the whole
                 sub.add_option("--background", a->background,
                                "Colour (#rrggbb, white, black, transparent) or image (default: transparent for "
                                "GIF/WebM/PNG, white for MP4)");
-                sub.add_option("--tracker", a->tracker, "Tracker: best (default, most accurate) or fast")
+                sub.add_option("--tracker", a->tracker, "Preset: best (default, most accurate) or fast (a faster tracker and frame-0 segmentation at a lower working size)")
                     ->check(CLI::IsMember({"best", "fast"}));
                 sub.add_option("--scale-bones", a->scaleBones,
                                "on (default, as the paper): bones stretch with the video's; off: keep sketch lengths")

@@ -24,6 +24,7 @@
 #include "sketchanim/mapping.h"
 #include "sketchanim/mesh.h"
 #include "sketchanim/motion.h"
+#include "sketchanim/segment.h"
 #include "sketchanim/skeleton.h"
 #include "sketchanim/track.h"
 #include "sketchanim/tracks.h"
@@ -83,6 +84,8 @@ struct PipelineOptions {
   MotionOptions motion;
   BoneScaleMode boneScale = BoneScaleMode::AlongBone;
   MeshOptions mesh;
+  /// Frame-0 segmentation; the `fast` preset of the CLI lowers its working size.
+  FrameSegmentOptions frameSegment;
   BbwOptions bbw;
   /// Longest side of the output in pixels; 0 = the sketch's longest side, at most 1024.
   int size = 0;

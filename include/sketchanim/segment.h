@@ -99,8 +99,10 @@ struct FrameSegmentOptions {
   int grabCutIterations = 5;
   int grabCutIterationsWithModel = 2;
   /// Work on an image whose longest side is at most this (GrabCut is slow);
-  /// the mask is scaled back.
-  int maxSide = 512;
+  /// the mask is scaled back and its edge matted at full resolution.
+  /// Measured on 60 synthetic frames (seeds 1-20, 3 kinds, H.264): mean IoU
+  /// 0.948 at 512, 0.950 at 384, 0.950 at 256, at 1 : 0.5 : 0.27 the time.
+  int maxSide = 384;
   /// Flat background: when 3/4 of the border pixels are within
   /// flatBorderTolerance (max channel difference, 0..255) of the border's
   /// median colour, that colour is the background: pixels farther than
