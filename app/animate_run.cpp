@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -224,15 +225,19 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
                             const AnimateFiles& files, Context& ctx) {
   for (const auto& out : files.outs) videoFormatFromPath(out);
   if (!files.backgroundGiven) options.transparent = true;
+  // The writers start now, before the frame size is known (it comes with the
+  // first frame), so that ffmpeg loads while the pipeline segments and tracks.
+  VideoWriteOptions wo;
+  wo.fps = options.fps > 0 ? options.fps : (video.fps() > 0 ? video.fps() : 24.0);
+  wo.transparent = options.transparent;
+  wo.background = cv::Scalar(options.background[0], options.background[1], options.background[2]);
   std::vector<std::unique_ptr<VideoWriter>> writers;
+  for (const auto& out : files.outs) writers.push_back(std::make_unique<VideoWriter>(out, wo));
   std::vector<cv::Mat> sheet;
   int totalFrames = 0;
-  auto begin = [&](int w, int h, double fps) {
-    VideoWriteOptions wo;
-    wo.fps = fps;
-    wo.transparent = options.transparent;
-    wo.background = cv::Scalar(options.background[0], options.background[1], options.background[2]);
-    for (const auto& out : files.outs) writers.push_back(std::make_unique<VideoWriter>(out, w, h, wo));
+  auto begin = [&](int, int, double fps) {
+    if (std::abs(fps - wo.fps) > 1e-9 * wo.fps)
+      throw std::logic_error("the output frame rate differs from the one the writers were started with");
     totalFrames = std::max(1, static_cast<int>(std::lround(fps * video.frameCount() / std::max(1e-9, video.fps()))));
   };
   auto sink = [&](const cv::Mat& frame, int k) {

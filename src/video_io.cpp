@@ -473,6 +473,10 @@ struct VideoWriter::Impl {
   std::vector<uchar> rowBuf;
   long long gifTimeCs = 0;
 
+  /// Creates the output under its temporary name and, for MP4/WebM, starts
+  /// ffmpeg, which reads PAM frames (each carries its size), so this can run
+  /// before the frame size is known and ffmpeg's start-up overlaps the
+  /// caller's work. The GIF encoder starts at the first frame (sizeKnown).
   void start() {
     if (format == VideoFormat::PngSequence) {
       std::error_code ec;
@@ -491,40 +495,48 @@ struct VideoWriter::Impl {
       return;
     }
     out = std::make_unique<AtomicOutput>(path);
+    if (format == VideoFormat::Gif) return;
     std::string target = "file:" + out->tempPath();
-    if (format == VideoFormat::Gif) {
-      gif::EncodeOptions go;
-      go.transparent = opt.transparent;
-      go.background = opt.background;
-      gifEnc = std::make_unique<gif::GifEncoder>(width, height, go);
-      return;
-    }
-    std::vector<std::string> args{"-hide_banner", "-loglevel", "error", "-nostats", "-f", "rawvideo"};
+    std::vector<std::string> args{"-hide_banner", "-loglevel", "error", "-nostats", "-f",
+                                  "pam_pipe", "-framerate", fpsArg(opt.fps), "-i", "pipe:0", "-an"};
     if (format == VideoFormat::Mp4) {
-      padW = width + (width & 1);
-      padH = height + (height & 1);
       ffAlpha = false;
-      args.insert(args.end(), {"-pix_fmt", "bgr24", "-video_size", std::to_string(padW) + "x" + std::to_string(padH),
-                               "-framerate", fpsArg(opt.fps), "-i", "pipe:0", "-an", "-c:v", "libx264", "-preset",
-                               "medium", "-crf", std::to_string(std::clamp(opt.crf, 0, 51)), "-pix_fmt", "yuv420p",
-                               "-movflags", "+faststart", "-f", "mp4", "-y", target});
+      args.insert(args.end(), {"-c:v", "libx264", "-preset", "medium", "-crf", std::to_string(std::clamp(opt.crf, 0, 51)),
+                               "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4", "-y", target});
     } else {  // WebM
-      padW = width;
-      padH = height;
       ffAlpha = opt.transparent;
-      args.insert(args.end(), {"-pix_fmt", ffAlpha ? "bgra" : "bgr24", "-video_size",
-                               std::to_string(padW) + "x" + std::to_string(padH), "-framerate", fpsArg(opt.fps), "-i",
-                               "pipe:0", "-an", "-c:v", "libvpx-vp9", "-pix_fmt", ffAlpha ? "yuva420p" : "yuv420p",
-                               "-crf", std::to_string(std::clamp(opt.crf, 0, 63)), "-b:v", "0", "-deadline", "good",
+      args.insert(args.end(), {"-c:v", "libvpx-vp9", "-pix_fmt", ffAlpha ? "yuva420p" : "yuv420p", "-crf",
+                               std::to_string(std::clamp(opt.crf, 0, 63)), "-b:v", "0", "-deadline", "good",
                                "-cpu-used", "4", "-row-mt", "1", "-auto-alt-ref", "0", "-f", "webm", "-y", target});
     }
     ff = std::make_unique<FfmpegProcess>(path, args);
   }
 
-  /// BGRA (or BGR) -> bytes for ffmpeg: padded, composited over background
-  /// unless alpha is kept.
+  /// The frame size, known from the constructor or from the first frame.
+  void setSize(int w, int h) {
+    if (w <= 0 || h <= 0 || w > 16384 || h > 16384)
+      throw inputError(path, "bad output size " + std::to_string(w) + "x" + std::to_string(h));
+    width = w;
+    height = h;
+    // MP4 (4:2:0) needs even dimensions: padded with the background colour.
+    padW = format == VideoFormat::Mp4 ? width + (width & 1) : width;
+    padH = format == VideoFormat::Mp4 ? height + (height & 1) : height;
+    if (format == VideoFormat::Gif) {
+      gif::EncodeOptions go;
+      go.transparent = opt.transparent;
+      go.background = opt.background;
+      gifEnc = std::make_unique<gif::GifEncoder>(width, height, go);
+    }
+  }
+
+  /// BGRA (or BGR) -> one PAM frame for ffmpeg (RGB or RGB_ALPHA): padded,
+  /// composited over the background unless alpha is kept.
   void feed(const cv::Mat& f) {
     int ch = ffAlpha ? 4 : 3;
+    char header[128];
+    const int headerLen = std::snprintf(header, sizeof header, "P7\nWIDTH %d\nHEIGHT %d\nDEPTH %d\nMAXVAL 255\nTUPLTYPE %s\nENDHDR\n",
+                                        padW, padH, ch, ffAlpha ? "RGB_ALPHA" : "RGB");
+    ff->write(reinterpret_cast<const uchar*>(header), static_cast<std::size_t>(headerLen));
     rowBuf.assign(std::size_t(padW) * std::size_t(padH) * std::size_t(ch), 0);
     const double bg[3] = {opt.background[0], opt.background[1], opt.background[2]};
     for (int y = 0; y < padH; ++y) {
@@ -543,11 +555,11 @@ struct VideoWriter::Impl {
         }
         if (pad) a = 0;
         if (ffAlpha) {
-          d[0] = uchar(b), d[1] = uchar(g), d[2] = uchar(r), d[3] = uchar(a);
+          d[0] = uchar(r), d[1] = uchar(g), d[2] = uchar(b), d[3] = uchar(a);
         } else {
-          d[0] = uchar((b * a + bg[0] * (255 - a) + 127) / 255);
+          d[0] = uchar((r * a + bg[2] * (255 - a) + 127) / 255);
           d[1] = uchar((g * a + bg[1] * (255 - a) + 127) / 255);
-          d[2] = uchar((r * a + bg[2] * (255 - a) + 127) / 255);
+          d[2] = uchar((b * a + bg[0] * (255 - a) + 127) / 255);
         }
       }
     }
@@ -556,6 +568,7 @@ struct VideoWriter::Impl {
 
   void write(const cv::Mat& f) {
     if (closed) throw inputError(path, "write() after close()");
+    if (width == 0) setSize(f.cols, f.rows);
     if (f.cols != width || f.rows != height || f.depth() != CV_8U || (f.channels() != 4 && f.channels() != 3))
       throw inputError(path, "frame " + std::to_string(frames) + " is " + std::to_string(f.cols) + "x" +
                                  std::to_string(f.rows) + " with " + std::to_string(f.channels()) +
@@ -622,18 +635,19 @@ struct VideoWriter::Impl {
 };
 
 VideoWriter::VideoWriter(const std::string& path, int width, int height, const VideoWriteOptions& options)
+    : VideoWriter(path, options) {
+  impl_->setSize(width, height);
+}
+
+VideoWriter::VideoWriter(const std::string& path, const VideoWriteOptions& options)
     : impl_(std::make_unique<Impl>()) {
   std::string p = path;
   while (p.size() > 1 && p.back() == '/') p.pop_back();
   impl_->path = p;
   impl_->format = videoFormatFromPath(p);
-  if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
-    throw inputError(p, "bad output size " + std::to_string(width) + "x" + std::to_string(height));
   if (!(options.fps > 0 && options.fps <= 1000)) throw inputError(p, "bad frame rate " + std::to_string(options.fps));
-  checkOutputPath(p, {});
-  impl_->width = width;
-  impl_->height = height;
   impl_->opt = options;
+  checkOutputPath(p, {});
   impl_->start();
 }
 

@@ -131,6 +131,34 @@ TEST(VideoIo, Mp4RoundTripPadsToEven) {
   EXPECT_EQ(r.info().format, "mp4");
 }
 
+TEST(VideoIo, WriterStartedBeforeTheSizeTakesItFromTheFirstFrame) {
+  // ffmpeg starts at construction (it reads PAM frames, which carry their
+  // size); GIF and PNG outputs size themselves at the first frame.
+  auto dir = freshTempDir();
+  for (std::string name : {"late.mp4", "late.webm", "late.gif", "lateframes"}) {
+    if (name != "late.gif" && name != "lateframes" && !haveFfmpeg()) continue;
+    const std::string p = (dir / name).string();
+    VideoWriteOptions opt;
+    opt.fps = 12;
+    {
+      VideoWriter w(p, opt);
+      for (int i = 0; i < kFrames; ++i) w.write(syntheticFrame(i, 63, 47));
+      // A frame of another size than the first is refused.
+      EXPECT_NE(errorOf([&] { w.write(syntheticFrame(0, 40, 30)); }).find("63x47"), std::string::npos) << name;
+      w.close();
+    }
+    const bool mp4 = name == "late.mp4";
+    checkRoundTrip(p, 63, 47, mp4 ? 64 : 63, mp4 ? 48 : 47, name == "late.webm" || mp4 ? 6.0 : 1.0);
+    if (name != "lateframes") EXPECT_NEAR(VideoReader(p).info().fps, 12.0, 1e-6) << name;  // a folder has no rate
+  }
+  // Started and then abandoned without a frame: nothing is left behind.
+  {
+    VideoWriter unused((dir / "never.mp4").string(), VideoWriteOptions{});
+    EXPECT_NE(errorOf([&] { unused.close(); }).find("no frames"), std::string::npos);
+  }
+  for (const auto& n : listDir(dir)) EXPECT_EQ(n.rfind("late", 0), 0u) << "left behind: " << n;
+}
+
 TEST(VideoIo, GifRoundTripKeepsColoursAndTransparency) {
   auto dir = freshTempDir();
   std::string p = (dir / "clip.gif").string();

@@ -111,6 +111,9 @@ struct VideoWriteOptions {
 class VideoWriter {
  public:
   VideoWriter(const std::string& path, int width, int height, const VideoWriteOptions& options = {});
+  /// The size is taken from the first frame. MP4/WebM start ffmpeg at once,
+  /// so its start-up overlaps whatever the caller does before the frames.
+  VideoWriter(const std::string& path, const VideoWriteOptions& options);
   ~VideoWriter();
   VideoWriter(const VideoWriter&) = delete;
   VideoWriter& operator=(const VideoWriter&) = delete;
