@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 #include <regex>
 #include <sstream>
+#include <thread>
 
 #include "sketchanim/error.h"
 #include "sketchanim/fs_util.h"
@@ -191,6 +192,71 @@ cv::Mat decodeSketch(std::string bytes, const std::string& type) {
   }
 }
 
+/// Decodes the uploaded sketch in a child process (`sketchanim convert`) and
+/// leaves it as the PNG `out`: a decoder that crashes or runs away on a
+/// hostile file takes down the child, never the server. Throws ApiError 422
+/// with the child's one-line reason, 404 when the project folder vanished.
+void convertInChild(const std::string& exe, const std::string& bytes, const std::string& type,
+                    const fs::path& dir, const fs::path& out, long memoryMb) {
+  const std::string tag = randomId();
+  const fs::path in = dir / (".upload-" + tag + "." + type);
+  const fs::path err = dir / (".convert-" + tag + ".err");
+  const fs::path log = dir / (".convert-" + tag + ".out");
+  struct Cleanup {
+    std::vector<fs::path> files;
+    ~Cleanup() {
+      std::error_code ec;
+      for (const auto& f : files) fs::remove(f, ec);
+    }
+  } cleanup{{in, err, log}};
+  {
+    std::ofstream f(in, std::ios::binary);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!f.flush()) throw ApiError(404, "the project was deleted during the upload");
+  }
+  ChildSpec spec;
+  spec.argv = {exe, "convert", "--image", in.string(), "--out", out.string()};
+  spec.stdoutPath = log.string();
+  spec.stderrPath = err.string();
+  spec.memoryMb = memoryMb;
+  spec.cpuSeconds = 60;
+  pid_t pid = -1;
+  try {
+    pid = spawnChild(spec);
+  } catch (const std::exception& e) {
+    throw ApiError(500, std::string("cannot start the image decoder: ") + e.what());
+  }
+  // A decode takes well under a second; a child still running after a minute
+  // of wall time (e.g. stopped) is killed.
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  int status = 0;
+  for (;;) {
+    pid_t r = ::waitpid(pid, &status, WNOHANG);
+    if (r == pid) break;
+    if (r < 0 && errno != EINTR) break;
+    if (Clock::now() > deadline) {
+      killChildGroup(pid);
+      while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+      }
+      throw ApiError(422, "sketch: decoding the image took too long");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
+  std::error_code ec;
+  fs::remove(out, ec);
+  std::string reason;
+  for (const auto& l : lines(readTail(err, 16u << 10)))
+    if (l.rfind("error: ", 0) == 0) reason = l.substr(7);
+  replaceAll(reason, in.string(), "sketch");
+  if (!reason.empty()) throw ApiError(422, oneLine(reason));
+  if (WIFSIGNALED(status))
+    throw ApiError(422, "sketch: the image decoder crashed on this file (signal " +
+                            std::to_string(WTERMSIG(status)) + "); it is not an image we can read");
+  throw ApiError(422, "sketch: cannot decode the image (decoder exit code " +
+                          std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+}
+
 }  // namespace
 
 // ------------------------------------------------------------ life cycle --
@@ -357,17 +423,38 @@ json Studio::putSketch(const std::string& id, std::string bytes) {
     std::lock_guard lk(m_);
     dir = findProject(id)->dir;
   }
-  cv::Mat bgra = decodeSketch(std::move(bytes), type);
-  if (bgra.cols < 16 || bgra.rows < 16)
-    throw ApiError(422, "sketch: the image is too small to animate (" + std::to_string(bgra.cols) + "x" +
-                            std::to_string(bgra.rows) + ", need at least 16x16)");
   const fs::path part = dir / (".sketch-" + randomId() + ".png");
-  try {
-    writePng(part.string(), bgra);
-  } catch (const InputError&) {
+  int width = 0, height = 0;
+  if (opt_.decodeInChild) {
+    convertInChild(opt_.executable, bytes, type, dir, part, opt_.jobMemoryMb);
+    try {
+      ImageHeader h = readImageHeader(part.string());
+      width = h.width;
+      height = h.height;
+    } catch (const InputError&) {
+      std::error_code ec;
+      fs::remove(part, ec);
+      throw ApiError(404, "no project " + id + " (it was deleted during the upload)");
+    }
+  } else {
+    cv::Mat bgra = decodeSketch(std::move(bytes), type);
+    width = bgra.cols;
+    height = bgra.rows;
+    if (width >= 16 && height >= 16) {
+      try {
+        writePng(part.string(), bgra);
+      } catch (const InputError&) {
+        std::error_code ec;
+        fs::remove(part, ec);
+        throw ApiError(404, "no project " + id + " (it was deleted during the upload)");
+      }
+    }
+  }
+  if (width < 16 || height < 16) {
     std::error_code ec;
     fs::remove(part, ec);
-    throw ApiError(404, "no project " + id + " (it was deleted during the upload)");
+    throw ApiError(422, "sketch: the image is too small to animate (" + std::to_string(width) + "x" +
+                            std::to_string(height) + ", need at least 16x16)");
   }
   {
     std::lock_guard lk(m_);
@@ -383,15 +470,15 @@ json Studio::putSketch(const std::string& id, std::string bytes) {
     fs::rename(part, p->dir / "sketch.png", ec);
     if (ec) throw ApiError(500, "cannot store the sketch: " + ec.message());
     p->hasSketch = true;
-    p->sketchW = bgra.cols;
-    p->sketchH = bgra.rows;
+    p->sketchW = width;
+    p->sketchH = height;
     p->sketchType = type;
     ++p->gens.sketch;
     clearSketchSkeleton(*p);
     clearResults(*p);
   }
   emptyTrash();
-  return {{"width", bgra.cols}, {"height", bgra.rows}, {"type", type}};
+  return {{"width", width}, {"height", height}, {"type", type}};
 }
 
 std::string Studio::videoUploadPath(const std::string& id) {

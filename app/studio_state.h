@@ -43,6 +43,10 @@ struct StudioOptions {
   int maxQueued = 20;                 ///< queued (not yet running) jobs
   int maxJobsPerProject = 50;         ///< older finished jobs are forgotten
   bool verbose = false;               ///< one stderr line per job start/end
+  /// Decode sketch uploads in a child process (`executable convert`), so a
+  /// decoder crash cannot reach the server. Off only in the fuzz target,
+  /// which wants the decoders in-process.
+  bool decodeInChild = true;
 };
 
 /// 32 lower-case hex digits from /dev/urandom (128 bits).

@@ -12,6 +12,7 @@
 // a sanitizer report.
 #include <fuzzer/FuzzedDataProvider.h>
 #include <stdlib.h>
+#include <unistd.h>
 
 #include <cstdint>
 #include <cstdio>
@@ -39,7 +40,11 @@ void removeWorkdir() {
 
 Studio& studio() {
   static Studio* s = [] {
-    char tmpl[] = "/tmp/fuzz_studio_XXXXXX";
+    // Every input creates and deletes project folders: on a RAM disk when
+    // there is one (several times the executions per second).
+    char shm[] = "/dev/shm/fuzz_studio_XXXXXX";
+    char tmp[] = "/tmp/fuzz_studio_XXXXXX";
+    char* tmpl = ::access("/dev/shm", W_OK) == 0 ? shm : tmp;
     const char* dir = ::mkdtemp(tmpl);
     if (dir) {
       workdir() = dir;
@@ -48,6 +53,7 @@ Studio& studio() {
     sketchanim::app::studio::StudioOptions o;
     o.workdir = dir ? dir : "/tmp";
     o.executable = "/bin/false";
+    o.decodeInChild = false;  // the decoders are fuzzed in-process
     o.maxImageBytes = 1u << 20;
     o.maxProjects = 8;
     o.maxQueued = 8;

@@ -372,6 +372,27 @@ TEST(BadInput, PngWithCorruptImageData) {
   refused(c, {"segment", "--image", p, "--out", c.o("m.png")}, 1, {p + ": ", "cannot decode the png image"});
 }
 
+TEST(BadInput, ConvertTruncatedPng) {
+  Case c;
+  std::string png = readFile(inputs().sketch);
+  std::string p = c.in("cut.png", png.substr(0, png.size() / 3));
+  refused(c, {"convert", "--image", p, "--out", c.o("s.png")}, 1, {p + ": ", "truncated PNG"});
+}
+
+TEST(BadInput, ConvertOutputEqualToInput) {
+  Case c;
+  std::string p = c.in("s.png", readFile(inputs().sketch));
+  refused(c, {"convert", "--image", p, "--out", p}, 1, {p + ": "});
+}
+
+TEST(BadInput, ConvertGifWithoutFrames) {
+  Case c;
+  // A GIF header and logical screen, then the trailer: no image.
+  std::string bytes = std::string("GIF89a") + std::string("\x10\x00\x10\x00\x00\x00\x00", 7) + ";";
+  std::string p = c.in("empty.gif", bytes);
+  refused(c, {"convert", "--image", p, "--out", c.o("s.png")}, 1, {p + ": "});
+}
+
 TEST(BadInput, TruncatedJpeg) {
   Case c;
   std::string jpg = jpegBytes(texture(64, 64));

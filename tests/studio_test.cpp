@@ -385,6 +385,15 @@ TEST(Studio, SketchUploadIsCheckedByContent) {
   Reply truncated = s.put(p + "/sketch", inputs().sketch.substr(0, inputs().sketch.size() / 2));
   EXPECT_EQ(truncated.status, 422);
   EXPECT_TRUE(isOneLineError(truncated)) << truncated.body;
+  // Decoded in a child process (`sketchanim convert`): its message names the
+  // sketch, not the server's temporary file, and nothing of it is left.
+  EXPECT_NE(truncated.body.find("sketch"), std::string::npos) << truncated.body;
+  EXPECT_EQ(truncated.body.find(".upload-"), std::string::npos) << truncated.body;
+  Reply damaged = s.put(p + "/sketch", std::string(inputs().sketch).replace(60, 40, 40, '\x5a'));
+  EXPECT_EQ(damaged.status, 422) << damaged.body;
+  EXPECT_TRUE(isOneLineError(damaged)) << damaged.body;
+  for (const auto& f : testing::listDir(s.workdir() / p.substr(14)))
+    EXPECT_TRUE(f == "sketch.png" || f[0] != '.') << "left behind: " << f;
   EXPECT_EQ(s.get("/api/projects/" + std::string(32, '0') + "/sketch.png").status, 404);
   // A GIF sketch: its first frame, stored as PNG.
   gif::GifEncoder enc(40, 30);
