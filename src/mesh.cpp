@@ -3,6 +3,9 @@
 // this translation unit only.
 #include "sketchanim/mesh.h"
 
+#include <cstdio>
+#include <string>
+
 #include "sketchanim/contour.h"
 
 #include <CGAL/Constrained_Delaunay_triangulation_2.h>
@@ -577,9 +580,22 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
     Eigen::Vector2d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
     res.area += 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
   }
-  if (res.status == MeshResult::Status::Ok && clipped > 0) {
+  auto warn = [&res](const std::string& message) {
+    res.message += (res.status == MeshResult::Status::Warning ? "; " : "") + message;
     res.status = MeshResult::Status::Warning;
-    res.message = std::to_string(clipped) + " bone samples outside or too near the boundary were dropped";
+  };
+  if (clipped > 0) warn(std::to_string(clipped) + " bone samples outside or too near the boundary were dropped");
+  // Slivers only where the outline forces them (a spike or a hairline
+  // narrower than the spacing): said, since they can stretch when animated.
+  constexpr double kSliverDeg = 5.0;
+  const long slivers = (angles.array() < kSliverDeg).count();
+  if (slivers > 0) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "%ld thin triangles (smallest angle %.2g deg) where the outline narrows below the mesh spacing; "
+                  "they may stretch when animated",
+                  slivers, res.minAngleDeg);
+    warn(buf);
   }
   return res;
 }

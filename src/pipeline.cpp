@@ -9,6 +9,8 @@
 #include <functional>
 #include <future>
 #include <mutex>
+#include <stdexcept>
+#include <string>
 #include <thread>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -61,6 +63,15 @@ double boneAngle(const Eigen::MatrixX2d& J, int a, int b) {
   return std::atan2(d.y(), d.x());
 }
 
+/// A stage's numbers must be finite before they are used or written: a NaN or
+/// an infinity means a degenerate input the stage did not handle (or a bug),
+/// and ends the run with a clear message instead of reaching an output file.
+void requireFinite(bool finite, const std::string& what) {
+  if (!finite)
+    throw std::runtime_error("numerical failure: " + what +
+                             " has values that are not finite numbers (a degenerate skeleton or drawing?)");
+}
+
 // Sampled frames for the still-camera background model, then rewound.
 std::vector<cv::Mat> sampleFrames(FrameSource& video, int count) {
   std::vector<cv::Mat> out;
@@ -68,8 +79,9 @@ std::vector<cv::Mat> sampleFrames(FrameSource& video, int count) {
   if (count <= 1 || n <= 2) return out;
   int step = std::max(1, n / count);
   cv::Mat f;
-  for (int i = 0; video.read(f); ++i)
-    if (i % step == 0 && static_cast<int>(out.size()) < count) out.push_back(f.clone());
+  // Stops after the last sample: the rest of the video is not decoded.
+  for (int i = 0; static_cast<int>(out.size()) < count && video.read(f); ++i)
+    if (i % step == 0) out.push_back(f.clone());
   video.rewind();
   return out;
 }
@@ -158,6 +170,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
   PipelineResult r;
   if (input.sketch.empty() || input.sketch.type() != CV_8UC4) throw PipelineInputError(Src::Sketch, "the sketch is empty");
   if (std::string p = skeletonProblem(input.videoSkeleton); !p.empty()) throw PipelineInputError(Src::Skeleton, p);
+  for (const auto& w : skeletonWarnings(input.videoSkeleton)) r.warnings.push_back("skeleton: " + w);
 
   // Frame 0.
   cv::Mat frame0;
@@ -210,7 +223,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
         cv::Mat skip;
         video.read(skip);  // back to just after frame 0
       }
-      SegmentResult s = segmentFrame(frame0, input.videoSkeleton, samples);
+      SegmentResult s = segmentFrame(frame0, input.videoSkeleton, samples, options.frameSegment);
       if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Video, "no character found on the first frame: " + s.message);
       r.frameMask = s.mask;
       r.frameMaskMethod = s.method;
@@ -256,6 +269,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
       k->imageWidth = input.sketch.cols;
       k->imageHeight = input.sketch.rows;
     }
+    requireFinite(r.restSkeleton.joints.allFinite() && r.sketchSkeleton.joints.allFinite(), "the sketch skeleton");
   }
 
   // 11-12. Mesh and weights: they need only the rest skeleton, so they are
@@ -299,6 +313,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
       if (frame.size() != frame0.size())
         throw PipelineInputError(Src::Video, "frame " + std::to_string(r.tracks.frameCount()) + " has another size than frame 0");
       TrackStep s = tracker.step(frame);
+      requireFinite(s.positions.allFinite(), "the tracks of frame " + std::to_string(r.tracks.frameCount()));
       r.tracks.positions.push_back(s.positions);
       r.tracks.visible.push_back(s.visible);
       progress("track", std::min(1.0, r.tracks.frameCount() / static_cast<double>(expected)));
@@ -314,6 +329,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     MotionResult m = transferMotion(r.sketchSkeleton.joints, r.tracks.positions, input.videoSkeleton, order,
                                     options.motion);
     motion = std::move(m.frames);
+    for (const auto& pose : motion) requireFinite(pose.allFinite(), "the transferred motion");
     if (m.clampedEdges > 0)
       r.warnings.push_back("motion: " + std::to_string(m.clampedEdges) + " bone lengths clamped");
   }
@@ -329,6 +345,8 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     r.bbwStatus = done.weights.status;
     if (done.weights.status == BbwStatus::MaxIterations) r.warnings.push_back("weights: " + done.weights.message);
     r.weights = std::move(done.weights.W);
+    requireFinite(r.mesh.V.allFinite(), "the mesh");
+    requireFinite(r.weights.allFinite(), "the skinning weights");
   }
 
   // 10. Depth order.
@@ -340,6 +358,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     r.jointDepth = jointDepth(order, hidden, overrides);
     Eigen::VectorXd bz = boneDepth(input.videoSkeleton, order, r.jointDepth);
     r.vertexDepth = vertexDepth(r.weights, bz);
+    requireFinite(r.vertexDepth.allFinite(), "the depth order");
     // Joints hidden for more than half the clip: one warning each, or one
     // summary line when there are many (a 500-joint skeleton).
     std::vector<std::string> longHidden;
@@ -390,6 +409,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     r.flippedTriangles.assign(r.outputFrames, 0);
     for (int k = 0; k < r.outputFrames; ++k) {
       deformFrame(k, V);
+      requireFinite(V.allFinite(), "the skinned mesh of frame " + std::to_string(k));
       lo = lo.cwiseMin(V.colwise().minCoeff().transpose());
       hi = hi.cwiseMax(V.colwise().maxCoeff().transpose());
       const Eigen::VectorXd area = triangleSignedAreas(V, r.mesh.F);
