@@ -10,7 +10,7 @@ PACKAGES=(
   nlohmann-json3-dev libcli11-dev libcpp-httplib-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   ffmpeg
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev valgrind
   chromium
 )
 # The studio's browser test runs Node.js (any packaged version >= 18): take

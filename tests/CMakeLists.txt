@@ -19,3 +19,19 @@ foreach(src ${SKETCHANIM_TEST_SOURCES})
   endif()
   gtest_discover_tests(test_${stage} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${stage})
 endforeach()
+
+# valgrind memcheck on the whole pipeline in process (see the source's header
+# comment for why it links no codec library). Not in sanitizer builds.
+add_executable(valgrind_pipeline_e2e ${CMAKE_CURRENT_SOURCE_DIR}/valgrind/pipeline_e2e.cpp)
+target_compile_options(valgrind_pipeline_e2e PRIVATE -Wall -Wextra)
+# --as-needed drops OpenCV's imgcodecs/videoio, which this program never calls.
+target_link_options(valgrind_pipeline_e2e PRIVATE -Wl,--as-needed)
+target_link_libraries(valgrind_pipeline_e2e PRIVATE sketchanim_core)
+find_program(VALGRIND_PROGRAM valgrind)
+if(VALGRIND_PROGRAM AND NOT SKETCHANIM_SANITIZE AND NOT SKETCHANIM_TSAN)
+  add_test(NAME Valgrind.PipelineEndToEnd
+           COMMAND ${VALGRIND_PROGRAM} --error-exitcode=9 --leak-check=full
+                   --show-leak-kinds=definite,indirect --errors-for-leak-kinds=definite,indirect
+                   $<TARGET_FILE:valgrind_pipeline_e2e>)
+  set_tests_properties(Valgrind.PipelineEndToEnd PROPERTIES LABELS valgrind TIMEOUT 1500)
+endif()
