@@ -12,7 +12,8 @@ foreach(src ${SKETCHANIM_TEST_SOURCES})
   target_link_libraries(test_${stage} PRIVATE sketchanim_core GTest::gtest GTest::gtest_main)
   target_compile_definitions(test_${stage} PRIVATE
     SKETCHANIM_BIN="$<TARGET_FILE:sketchanim>"
-    SKETCHANIM_TEST_TMP="${CMAKE_BINARY_DIR}/test_tmp")
+    SKETCHANIM_TEST_TMP="${CMAKE_BINARY_DIR}/test_tmp"
+    SKETCHANIM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   add_dependencies(test_${stage} sketchanim)
   if(stage STREQUAL "studio")  # the studio's API tests talk HTTP with cpp-httplib's client
     target_link_libraries(test_${stage} PRIVATE PkgConfig::HTTPLIB)

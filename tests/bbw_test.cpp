@@ -20,7 +20,8 @@ using testing::readFile;
 using testing::runCli;
 using testing::writeFile;
 
-fs::path dataDir() { return fs::path(__FILE__).parent_path() / "data" / "bbw"; }
+// From CMake, not __FILE__ (a compiler cache may make __FILE__ relative).
+fs::path dataDir() { return fs::path(SKETCHANIM_TEST_DATA) / "bbw"; }
 
 Eigen::MatrixXd readMatrix(const fs::path& path) {
   std::ifstream in(path);
