@@ -76,12 +76,7 @@ RenderTexture prepareTexture(const cv::Mat& bgra) {
 
 namespace detail {
 
-struct Edge {
-  int64_t ax, ay, dx, dy, bias;
-};
-
 struct RenderTriangle {
-  Edge e[3];
   int64_t j0, j1;  // sample rows with covered centres (clamped to the image), j0 <= j1
   int64_t i0, i1;  // sample columns (conservative, clamped to the image)
   int32_t px0, px1, py0, py1;  // the pixels holding those sample columns and rows
@@ -98,7 +93,6 @@ struct RenderTriangle {
 
 }  // namespace detail
 
-using detail::Edge;
 using Tri = detail::RenderTriangle;
 
 MeshRenderer::MeshRenderer() = default;
@@ -352,17 +346,13 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
     }
     for (int k = 0; k < 3; ++k) {
       const int n = (k + 1) % 3;
-      Edge& e = t.e[k];
-      e.ax = X[k];
-      e.ay = Y[k];
-      e.dx = X[n] - X[k];
-      e.dy = Y[n] - Y[k];
-      const bool owns = e.dy < 0 || (e.dy == 0 && e.dx > 0);  // top-left rule for this orientation
-      e.bias = owns ? 0 : 1;
-      // f at sample centre (i, j) = dx (j kSub + kSub/2 - ay) - dy (i kSub + kSub/2 - ax).
-      t.ea[k] = -e.dy * kSub;
-      t.eb[k] = e.dx * kSub;
-      t.ec[k] = e.dx * (kSub / 2 - e.ay) - e.dy * (kSub / 2 - e.ax) - e.bias;
+      const int64_t dx = X[n] - X[k], dy = Y[n] - Y[k];
+      const bool owns = dy < 0 || (dy == 0 && dx > 0);  // top-left rule for this orientation
+      const int64_t bias = owns ? 0 : 1;
+      // f at sample centre (i, j) = dx (j kSub + kSub/2 - Y[k]) - dy (i kSub + kSub/2 - X[k]).
+      t.ea[k] = -dy * kSub;
+      t.eb[k] = dx * kSub;
+      t.ec[k] = dx * (kSub / 2 - Y[k]) - dy * (kSub / 2 - X[k]) - bias;
     }
     {
       // Edge k with ea > 0 bounds the covered sample columns from below,
@@ -433,25 +423,24 @@ void forEachSpan(const Tri& t, int64_t ja, int64_t jb, int64_t ws, Span&& span) 
   int kind[3];
   int64_t q[3], r[3], d[3], dq[3], dr[3];
   for (int k = 0; k < 3; ++k) {
-    const Edge& e = t.e[k];
-    // f(i, j) = C(j) + A i over sample centres; covered iff f >= bias.
-    const int64_t A = -e.dy * kSub;
-    const int64_t C = e.dx * (ja * kSub + kSub / 2 - e.ay) - e.dy * (kSub / 2 - e.ax);
+    // E_k(i, j) = C(j) + A i over sample centres; covered iff E_k >= 0.
+    const int64_t A = t.ea[k];
+    const int64_t C = t.eb[k] * ja + t.ec[k];
     int64_t N, D;
-    if (A > 0) {  // i >= ceil((bias - C) / A)
+    if (A > 0) {  // i >= ceil(-C / A)
       kind[k] = 1;
-      N = e.bias - C + A - 1;
+      N = -C + A - 1;
       d[k] = A;
-      D = -e.dx * kSub;
-    } else if (A < 0) {  // i <= floor((C - bias) / -A)
+      D = -t.eb[k];
+    } else if (A < 0) {  // i <= floor(C / -A)
       kind[k] = -1;
-      N = C - e.bias;
+      N = C;
       d[k] = -A;
-      D = e.dx * kSub;
-    } else {  // whole row iff C >= bias; q holds C - bias, stepped by dq
+      D = t.eb[k];
+    } else {  // whole row iff C >= 0; q holds C, stepped by dq
       kind[k] = 0;
-      q[k] = C - e.bias;
-      dq[k] = e.dx * kSub;
+      q[k] = C;
+      dq[k] = t.eb[k];
       r[k] = dr[k] = d[k] = 0;
       continue;
     }
@@ -895,15 +884,19 @@ bool haveAvx2() {
 }
 #endif
 
+std::atomic<bool> gAvx2Allowed{true};
+
 template <int S>
 void runTileBest(const TileJob& job, int tile, int64_t* keys) {
 #ifdef SKETCHANIM_RENDER_AVX2
-  if (haveAvx2()) return runTileAvx2<S>(job, tile, keys);
+  if (haveAvx2() && gAvx2Allowed.load(std::memory_order_relaxed)) return runTileAvx2<S>(job, tile, keys);
 #endif
   runTile<S>(job, tile, keys);
 }
 
 }  // namespace
+
+bool detail::setRenderAvx2Allowed(bool allowed) { return gAvx2Allowed.exchange(allowed); }
 
 cv::Mat MeshRenderer::render(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const Eigen::MatrixX2d& UV,
                              const Eigen::VectorXd& z, const RenderTexture& texture, const RenderOptions& opt) {

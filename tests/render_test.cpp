@@ -768,6 +768,61 @@ TEST(Render, SameInputsSameBytes) {
   }
 }
 
+TEST(Render, GenericCodePathEqualsAvx2) {
+  // The tile code is built twice (generic and AVX2, picked at run time);
+  // both must give the same bytes. (Without AVX2 both runs are generic.)
+  cv::Mat texBgra = randomTexture(90, 70, true, 41);
+  cv::GaussianBlur(texBgra, texBgra, cv::Size(5, 5), 1.0);
+  for (int y = 0; y < 70; ++y)
+    for (int x = 0; x < 90; ++x)
+      if (std::hypot(x - 30.0, y - 40.0) < 8) texBgra.at<cv::Vec4b>(y, x)[3] = 0;  // a transparent hole
+  const RenderTexture tex = prepareTexture(texBgra);
+  Eigen::MatrixX2d Va, Vb;
+  Eigen::MatrixX3i Fa, Fb;
+  gridMesh(3, 2, 86, 66, 10, 8, 0.35, 21, Va, Fa);
+  gridMesh(15, 12, 70, 60, 5, 5, 0.3, 22, Vb, Fb);
+  Eigen::MatrixX2d V(Va.rows() + Vb.rows(), 2), UV(Va.rows() + Vb.rows(), 2);
+  V << Va, Vb;
+  UV << Va, Vb;
+  for (Eigen::Index v = Va.rows(); v < V.rows(); ++v) V.row(v) += Eigen::RowVector2d(0.3 * V(v, 1) - 8, -0.2 * V(v, 0) + 9);
+  Eigen::MatrixX3i F(Fa.rows() + Fb.rows(), 3);
+  F << Fa, (Fb.array() + static_cast<int>(Va.rows())).matrix();
+  Eigen::VectorXd z(V.rows());
+  for (Eigen::Index v = 0; v < V.rows(); ++v) z(v) = v < Va.rows() ? 0.02 * V(v, 0) : 1.2 - 0.03 * V(v, 1);
+  cv::Mat bg(80, 96, CV_8UC3);
+  cv::RNG(7).fill(bg, cv::RNG::UNIFORM, 0, 256);
+  int compared = 0;
+  for (int samples : {1, 2, 3, 4})
+    for (int variant = 0; variant < 4; ++variant) {
+      RenderOptions opt;
+      opt.width = 96;
+      opt.height = 80;
+      opt.samples = samples;
+      if (variant == 1) {  // shrunk (mip level 1), over a colour
+        opt.view << 0.48, 0.03, 2, -0.02, 0.5, 3;
+        opt.transparent = false;
+        opt.backgroundColor = cv::Scalar(20, 120, 220, 200);
+      } else if (variant == 2) {  // over a picture, faint texels discarded
+        opt.transparent = false;
+        opt.backgroundImage = bg;
+        opt.alphaCutoff = 90;
+      } else if (variant == 3) {  // enlarged, depth per triangle, two threads
+        opt.view << 1.3, 0, -10, 0, 1.25, -6;
+        opt.depth = DepthInterpolation::PerTriangle;
+        opt.threads = 2;
+      }
+      MeshRenderer r;
+      const cv::Mat best = r.render(V, F, UV, z, tex, opt);
+      const bool was = detail::setRenderAvx2Allowed(false);
+      const cv::Mat generic = r.render(V, F, UV, z, tex, opt);
+      detail::setRenderAvx2Allowed(was);
+      EXPECT_TRUE(was);
+      ASSERT_EQ(maxAbsDiff(best, generic), 0) << "samples " << samples << " variant " << variant;
+      compared += cv::countNonZero(best.reshape(1)) > 0 ? 1 : 0;
+    }
+  EXPECT_EQ(compared, 16);  // every case drew something
+}
+
 TEST(Render, EdgesThroughSampleCentresFollowTheTopLeftRule) {
   // A grid whose outline and inner lines pass exactly through sample centres
   // (at 2x2 and 1x1 samples): which of those samples are drawn is decided by

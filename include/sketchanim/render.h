@@ -111,6 +111,11 @@ struct RenderOptions {
 
 namespace detail {
 struct RenderTriangle;  // set-up triangle (src/render.cpp)
+/// Testing aid: false makes every render use the generic (SSE2 / plain C++)
+/// build of the tile code even where the CPU has AVX2 (true, the default:
+/// AVX2 when available). The output is the same either way. Returns the
+/// previous setting; do not call it while another thread renders.
+bool setRenderAvx2Allowed(bool allowed);
 }
 
 /// Renders frames, keeping its scratch buffers (triangles, tiles, a tile's
