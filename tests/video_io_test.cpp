@@ -149,7 +149,9 @@ TEST(VideoIo, WriterStartedBeforeTheSizeTakesItFromTheFirstFrame) {
     }
     const bool mp4 = name == "late.mp4";
     checkRoundTrip(p, 63, 47, mp4 ? 64 : 63, mp4 ? 48 : 47, name == "late.webm" || mp4 ? 6.0 : 1.0);
-    if (name != "lateframes") EXPECT_NEAR(VideoReader(p).info().fps, 12.0, 1e-6) << name;  // a folder has no rate
+    if (name != "lateframes") {  // a folder has no rate
+      EXPECT_NEAR(VideoReader(p).info().fps, 12.0, 1e-6) << name;
+    }
   }
   // Started and then abandoned without a frame: nothing is left behind.
   {
