@@ -1,12 +1,16 @@
 // Speed of skeleton mapping (stages 4-5): both shape matchers, MVC, and the
-// whole mapSkeletonToSketch, on a 250-point blob pair (typical boundary size).
+// whole mapSkeletonToSketch, on a 250-point blob pair (typical boundary size),
+// and on a synthetic biped pair with 300-point boundaries (the budget: under
+// 100 ms), with and without limb placement.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
 
+#include "sketchanim/contour.h"
 #include "sketchanim/mapping.h"
 #include "sketchanim/mvc.h"
 #include "sketchanim/shape_match.h"
+#include "sketchanim/synth.h"
 
 namespace {
 
@@ -54,5 +58,21 @@ void BM_MapSkeletonDp(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(mapSkeletonToSketch(k, v, s).mapped.joints.data());
 }
 BENCHMARK(BM_MapSkeletonDp)->Unit(benchmark::kMillisecond);
+
+void BM_MapSynthBiped300(benchmark::State& state) {
+  SynthOptions so;
+  so.seed = 5;
+  so.kind = SynthKind::Biped;
+  so.frames = 2;
+  const SynthCase c = makeSynthCase(so);
+  ContourOptions co;
+  co.targetPoints = 300;
+  const Eigen::MatrixX2d bv = boundaryPolygon(c.frameMask, co), bs = boundaryPolygon(c.sketchMask, co);
+  MappingOptions o;
+  o.limbPlacement = state.range(0) != 0;
+  for (auto _ : state) benchmark::DoNotOptimize(mapSkeletonToSketch(c.videoSkeleton, bv, bs, o).mapped.joints.data());
+  state.counters["points"] = static_cast<double>(bv.rows() + bs.rows()) / 2;
+}
+BENCHMARK(BM_MapSynthBiped300)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -189,3 +189,211 @@ TEST(Mapping, Deterministic) {
     EXPECT_EQ(a.poseMatched.joints, b.poseMatched.joints);
   }
 }
+
+// ---- limb placement ----
+
+namespace {
+
+// Closed polyline through the corners, resampled evenly at about `step` px.
+Eigen::MatrixX2d resampled(const std::vector<Eigen::Vector2d>& path, double step) {
+  std::vector<double> cum(path.size() + 1, 0.0);
+  for (size_t i = 0; i < path.size(); ++i) cum[i + 1] = cum[i] + (path[(i + 1) % path.size()] - path[i]).norm();
+  const int n = static_cast<int>(cum.back() / step);
+  Eigen::MatrixX2d out(n, 2);
+  size_t seg = 0;
+  for (int i = 0; i < n; ++i) {
+    const double s = cum.back() * i / n;
+    while (cum[seg + 1] < s) ++seg;
+    const double f = (s - cum[seg]) / (cum[seg + 1] - cum[seg]);
+    out.row(i) = ((1 - f) * path[seg] + f * path[(seg + 1) % path.size()]).transpose();
+  }
+  return out;
+}
+
+// The video body (bodyWithBump) with, in the sketch, a right arm sticking out
+// horizontally: x in [200, 300], y in [110, 140] (half-width 15).
+Eigen::MatrixX2d bodyWithArm() {
+  std::vector<Eigen::Vector2d> path = {{100, 100}, {120, 100}};
+  for (int k = 0; k <= 24; ++k) {
+    const double a = M_PI - M_PI * k / 24;
+    path.push_back({150 + 30 * std::cos(a), 100 - 30 * std::sin(a)});
+  }
+  for (Eigen::Vector2d q : {Eigen::Vector2d(200, 100), Eigen::Vector2d(200, 110), Eigen::Vector2d(300, 110),
+                            Eigen::Vector2d(300, 140), Eigen::Vector2d(200, 140), Eigen::Vector2d(200, 300),
+                            Eigen::Vector2d(100, 300)})
+    path.push_back(q);
+  return resampled(path, 2.5);
+}
+
+// A plus sign: arms of half-width 10 reaching 100 px from (200, 200).
+Eigen::MatrixX2d plus() {
+  std::vector<Eigen::Vector2d> c = {{190, 100}, {210, 100}, {210, 190}, {300, 190}, {300, 210}, {210, 210},
+                                    {210, 300}, {190, 300}, {190, 210}, {100, 210}, {100, 190}, {190, 190}};
+  return resampled(c, 2.0);
+}
+
+// The video body's skeleton with the arm folded down inside the body.
+Skeleton foldedArmSkeleton() {
+  Skeleton s;
+  s.names = {"head", "neck", "pelvis", "elbow", "hand"};
+  s.joints.resize(5, 2);
+  s.joints << 150, 85, 150, 110, 150, 260, 185, 160, 185, 215;
+  s.bones.resize(4, 2);
+  s.bones << 0, 1, 1, 2, 1, 3, 3, 4;
+  return s;
+}
+
+}  // namespace
+
+TEST(Mapping, LimbTestShapesArePositivelyOriented) {
+  EXPECT_GT(area(bodyWithArm()), 0);
+  EXPECT_GT(area(plus()), 0);
+}
+
+TEST(Mapping, LeafCycleFollowsTheAnglesAroundTheTree) {
+  // A star centred at 0 with leaves at angles 0, 90, 180, 270 degrees
+  // (atan2(y, x) on the numbers), listed in scrambled order.
+  Skeleton s;
+  s.joints.resize(5, 2);
+  s.joints << 0, 0, -10, 0, 0, 10, 0, -10, 10, 0;  // 1: 180, 2: 90, 3: -90, 4: 0
+  s.bones.resize(4, 2);
+  s.bones << 0, 1, 0, 2, 0, 3, 0, 4;
+  std::vector<int> c = leafCycle(s, 0);
+  ASSERT_EQ(c.size(), 4u);
+  // Increasing angle, cyclically: 3 (-90), 4 (0), 2 (90), 1 (180).
+  const auto it = std::find(c.begin(), c.end(), 3);
+  std::rotate(c.begin(), it, c.end());
+  EXPECT_EQ(c, (std::vector<int>{3, 4, 2, 1}));
+  // Chains: a leaf behind a degree-2 joint is still found once; the root is never a leaf.
+  const Skeleton f = foldedArmSkeleton();
+  std::vector<int> fc = leafCycle(f, 1);
+  std::sort(fc.begin(), fc.end());
+  EXPECT_EQ(fc, (std::vector<int>{0, 2, 4}));
+}
+
+TEST(Mapping, ProtrusionsOfAPlusAreItsFourArms) {
+  const Eigen::MatrixX2d p = plus();
+  const std::vector<Protrusion> pr = findProtrusions(p, Eigen::Vector2d(200, 200));
+  ASSERT_EQ(pr.size(), 4u);
+  const std::vector<Eigen::Vector2d> tips = {{200, 100}, {300, 200}, {200, 300}, {100, 200}};
+  for (const Protrusion& q : pr) {
+    // The leaf sits on the arm's axis, about a half-width (10) in from the tip.
+    double best = 1e9;
+    for (const auto& t : tips) best = std::min(best, (q.leaf - t).norm());
+    EXPECT_GT(best, 4.0);
+    EXPECT_LT(best, 16.0);
+    EXPECT_NEAR(q.halfWidth, 10.0, 3.0);
+    EXPECT_GT(q.prominence, 50.0);
+    EXPECT_TRUE(insidePolygon(p, q.leaf));
+    ASSERT_GE(q.path.size(), 2u);
+    EXPECT_LT((q.path.back() - Eigen::Vector2d(200, 200)).norm(), 5.0);  // the path ends at the root
+  }
+  for (size_t k = 1; k < pr.size(); ++k) EXPECT_LT(pr[k - 1].vertex, pr[k].vertex);
+  // A disc has none.
+  Eigen::MatrixX2d disc(200, 2);
+  for (int i = 0; i < 200; ++i) disc.row(i) << 200 + 80 * std::cos(2 * M_PI * i / 200), 200 + 80 * std::sin(2 * M_PI * i / 200);
+  EXPECT_TRUE(findProtrusions(disc, Eigen::Vector2d(200, 200)).empty());
+}
+
+TEST(Mapping, FoldedVideoArmGoesIntoTheSketchArm) {
+  // The video arm lies along the body (no protrusion in B_v); the sketch's arm
+  // sticks out. MVC alone keeps the hand inside the body; limb placement puts
+  // it at the arm's end and the elbow along the arm.
+  const Eigen::MatrixX2d bv = bodyWithBump(), bs = bodyWithArm();
+  const Skeleton k = foldedArmSkeleton();
+  MappingOptions off;
+  off.limbPlacement = false;
+  const MappingResult a = mapSkeletonToSketch(k, bv, bs, off);
+  ASSERT_NE(a.status, MappingStatus::Failed) << a.message;
+  EXPECT_LT(a.mapped.joints(4, 0), 200.0);
+  EXPECT_TRUE(a.leafProtrusion.empty());
+
+  const MappingResult r = mapSkeletonToSketch(k, bv, bs);
+  ASSERT_NE(r.status, MappingStatus::Failed) << r.message;
+  ASSERT_EQ(r.leafProtrusion.size(), 5u);
+  ASSERT_GE(r.leafProtrusion[4], 0);
+  EXPECT_LT((r.mapped.joints.row(4).transpose() - Eigen::Vector2d(285, 125)).norm(), 8.0) << r.mapped.joints.row(4);
+  EXPECT_GT(r.mapped.joints(3, 0), 200.0);  // the elbow is out in the arm too
+  EXPECT_NEAR(r.mapped.joints(3, 1), 125.0, 8.0);
+  for (int j = 0; j < 5; ++j) EXPECT_TRUE(insidePolygon(bs, r.mapped.joints.row(j).transpose())) << j;
+  // The other joints are where MVC put them.
+  for (int j : {0, 1, 2}) EXPECT_LT((r.mapped.joints.row(j) - a.mapped.joints.row(j)).norm(), 1e-9) << j;
+  // Deterministic.
+  const MappingResult r2 = mapSkeletonToSketch(k, bv, bs);
+  EXPECT_EQ(r.mapped.joints, r2.mapped.joints);
+}
+
+TEST(Mapping, LimbAlreadyInPlaceKeepsItsMvcJoints) {
+  // Same shape on both sides (the arm out in the video too): MVC is right and
+  // limb placement must not move anything.
+  Eigen::MatrixX2d bv = bodyWithArm();
+  const Eigen::MatrixX2d bs = bodyWithArm();
+  Skeleton k = foldedArmSkeleton();
+  k.joints.row(3) << 240, 125;
+  k.joints.row(4) << 285, 125;
+  MappingOptions off;
+  off.limbPlacement = false;
+  const MappingResult a = mapSkeletonToSketch(k, bv, bs, off);
+  const MappingResult r = mapSkeletonToSketch(k, bv, bs);
+  ASSERT_NE(r.status, MappingStatus::Failed);
+  EXPECT_LT((r.mapped.joints - a.mapped.joints).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+namespace {
+
+// Body [100,200] x [40,250]; legs below it down to y = 350: two separate
+// legs x in [105,140] and [160,195] (video), or one fused block x in
+// [105,195] with a rounded end (sketch).
+Eigen::MatrixX2d twoLegs() {
+  return resampled({{100, 40}, {200, 40}, {200, 250}, {195, 250}, {195, 350}, {160, 350}, {160, 250},
+                    {140, 250}, {140, 350}, {105, 350}, {105, 250}, {100, 250}},
+                   2.0);
+}
+Eigen::MatrixX2d fusedLegs() {
+  std::vector<Eigen::Vector2d> path = {{100, 40}, {200, 40}, {200, 250}, {195, 250}, {195, 320}};
+  for (int k = 1; k < 24; ++k) {
+    const double a = M_PI * k / 24;
+    path.push_back({150 + 45 * std::cos(a), 320 + 30 * std::sin(a)});
+  }
+  for (Eigen::Vector2d q : {Eigen::Vector2d(105, 320), Eigen::Vector2d(105, 250), Eigen::Vector2d(100, 250)})
+    path.push_back(q);
+  return resampled(path, 2.0);
+}
+Skeleton legSkeleton() {
+  Skeleton s;
+  s.names = {"neck", "pelvis", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle"};
+  s.joints.resize(8, 2);
+  s.joints << 150, 70, 150, 200, 122, 250, 122, 290, 122, 335, 178, 250, 178, 290, 178, 335;
+  s.bones.resize(7, 2);
+  s.bones << 0, 1, 1, 2, 2, 3, 3, 4, 1, 5, 5, 6, 6, 7;
+  return s;
+}
+
+}  // namespace
+
+TEST(Mapping, FusedSketchLegsTakeBothVideoLegsSideBySide) {
+  const Eigen::MatrixX2d bv = twoLegs(), bs = fusedLegs();
+  ASSERT_GT(area(bv), 0);
+  ASSERT_GT(area(bs), 0);
+  const Skeleton k = legSkeleton();
+  const MappingResult r = mapSkeletonToSketch(k, bv, bs);
+  ASSERT_NE(r.status, MappingStatus::Failed) << r.message;
+  ASSERT_EQ(r.leafProtrusion.size(), 8u);
+  // One protrusion (the fused legs) holds both ankles ...
+  ASSERT_GE(r.leafProtrusion[4], 0);
+  EXPECT_EQ(r.leafProtrusion[4], r.leafProtrusion[7]);
+  // ... side by side in the video's left/right order, near the end.
+  EXPECT_LT(r.mapped.joints(4, 0), 145.0);
+  EXPECT_GT(r.mapped.joints(7, 0), 155.0);
+  for (int j : {4, 7}) {
+    EXPECT_GT(r.mapped.joints(j, 1), 300.0) << j;
+    EXPECT_TRUE(insidePolygon(bs, r.mapped.joints.row(j).transpose())) << j;
+  }
+  // Knees between hips and ankles.
+  for (int j : {3, 6}) EXPECT_GT(r.mapped.joints(j, 1), 255.0) << j;
+  // Not shared when sharing is off.
+  MappingOptions o;
+  o.limbShareCost = -1;
+  const MappingResult n = mapSkeletonToSketch(k, bv, bs, o);
+  EXPECT_FALSE(n.leafProtrusion[4] >= 0 && n.leafProtrusion[4] == n.leafProtrusion[7]);
+}

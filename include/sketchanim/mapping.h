@@ -8,7 +8,21 @@
 //     then inward along the normal up to the medial ridge of the silhouette
 //     (where the distance to B_s stops growing), so bones run through the
 //     middle of the limb rather than along its edge;
-//  4. pose matching (motion.h matchPose) from the root chosen on K_v
+//  4. limb placement (skeleton-aware, on by default): the limbs of K_v (the
+//     chains from a branching joint or the root out to a leaf) are assigned,
+//     in the cyclic order the tree's planar layout gives them, to the
+//     protrusions of B_s (peaks of the geodesic distance from the mapped root
+//     along B_s, in B_s's order), by an order-preserving cyclic assignment
+//     that may leave limbs or protrusions out and may give two sibling limbs
+//     one wide protrusion (legs drawn fused). A limb whose MVC leaf already
+//     lies in its protrusion keeps its MVC joints; otherwise the leaf goes to
+//     the centre of the protrusion's rounded end and the limb's other joints
+//     (and its base joint's child, e.g. the shoulder) are spread along the
+//     medial path from there towards the base joint by the video bone
+//     lengths. This handles poses that MVC cannot: a video limb folded
+//     against the body (no protrusion of its own in B_v) while the sketch's
+//     limb sticks out;
+//  5. pose matching (motion.h matchPose) from the root chosen on K_v
 //     (skeleton.h chooseRoot; the sketch root is the same joint).
 //
 // Coordinates: pixels, origin at the top-left pixel corner, x right, y down,
@@ -37,7 +51,77 @@ struct MappingOptions {
   double sketchRidgeMaxFraction = 0.05;
   /// Run the initial pose matching (Eq. 2); false leaves poseMatched == mapped.
   bool poseMatch = true;
+  /// Limb placement (step 4 above); false keeps the MVC joints.
+  bool limbPlacement = true;
+  /// A protrusion of B_s must rise this much (fraction of B_s's bounding-box
+  /// diagonal) in geodesic distance from the root above the lower of the two
+  /// saddles around it along B_s (its prominence) ...
+  double limbMinProminence = 0.06;
+  /// ... and at least this many times its own half-width at the tip.
+  double limbMinElongation = 1.0;
+  /// Assignment costs, in fractions of the diagonal: a limb matched to a
+  /// protrusion costs the distance from its MVC leaf to the placed leaf; a
+  /// limb left out costs limbSkipCost (it keeps its MVC joints), a protrusion
+  /// left out protrusionSkipCost.
+  double limbSkipCost = 0.75;
+  double protrusionSkipCost = 0.02;
+  /// The sketch limb (leaf to the base joint, along the medial path) must be
+  /// within this factor of the video limb's length times the size ratio
+  /// sqrt(area B_s / area B_v); |log ratio| is added at limbLengthWeight.
+  double limbMaxLengthRatio = 2.0;
+  double limbLengthWeight = 0.1;
+  /// A leaf that MVC already put within this many half-widths of a
+  /// protrusion's medial path (the limb part, tip to saddle) is in that limb:
+  /// assigning it there costs 0 and its limb keeps the MVC joints.
+  double limbKeepWidths = 2.0;
+  /// A placed limb's first joint (shoulder, hip) moves along the medial path
+  /// too (true), or keeps its MVC place (false).
+  bool limbMoveFirst = true;
+  /// The limbs' cyclic order: leafCycle with this reach.
+  double limbOrderReach = 0.35;
+  /// Two sibling limbs (same base joint, next to each other in the cycle) may
+  /// share one protrusion (legs drawn fused) at this extra cost (< 0: never);
+  /// they are then placed side by side in it.
+  double limbShareCost = 0.3;
+  /// ... only when the protrusion's half-width is at least this many times
+  /// the larger of the two video leaves' depths inside B_v (times the size
+  /// ratio): a protrusion as wide as two limbs.
+  double limbShareWidthRatio = 1.6;
+  /// Shared limbs go this many half-widths either side of the medial path.
+  double limbShareOffset = 0.5;
+  /// Raster resolution (cells on the longest side of B_s's box) of the
+  /// distance fields behind limb placement.
+  int limbGridCells = 160;
 };
+
+/// A protrusion of the sketch boundary found by limb placement.
+struct Protrusion {
+  int vertex = 0;            ///< tip: index into B_s
+  /// Where a leaf goes: from the tip along the medial path up to where the
+  /// distance to the outside stops growing as fast as the path (the centre
+  /// of the limb's rounded end); sketch pixels.
+  Eigen::Vector2d leaf = Eigen::Vector2d::Zero();
+  double prominence = 0;     ///< pixels of geodesic distance
+  double halfWidth = 0;      ///< distance from leaf to the outside, pixels
+  std::vector<Eigen::Vector2d> path;  ///< medial path from leaf towards the root (sketch pixels)
+  int limbEnd = 0;           ///< last index of path still above the saddle (the limb proper)
+};
+
+/// Protrusions of polygon B_s (#P by 2, positive area) seen from root (inside
+/// B_s): see MappingOptions::limbMinProminence / limbMinElongation. In
+/// increasing vertex order.
+std::vector<Protrusion> findProtrusions(const Eigen::MatrixX2d& sketchBoundary, const Eigen::Vector2d& root,
+                                        const MappingOptions& options = {});
+
+/// The leaves of a tree skeleton (degree-1 joints other than root) in the
+/// cyclic order a walk around the drawn tree meets them, the same direction
+/// as a positive-area boundary around it (increasing angle atan2(y, x) on the
+/// joint numbers at each branching joint, of the bone leaving it, or with
+/// reach in (0, 1] of the direction to the point that fraction of the way
+/// along the unbranched chain the bone starts, never short of the bone's end:
+/// a short hip bone says little about where its leg goes). Precondition:
+/// valid skeleton.
+std::vector<int> leafCycle(const Skeleton& skeleton, int root, double reach = 0);
 
 enum class MappingStatus {
   Ok,
@@ -57,6 +141,12 @@ struct MappingResult {
   ShapeMatchResult match;     ///< B~_s and the correspondence
   Eigen::MatrixX2d videoJoints;  ///< #J by 2 video joints actually used (moved inside B_v)
   Eigen::MatrixXd weights;    ///< #J by #Pv mean value coordinates w.r.t. B_v
+  /// Limb placement: for each leaf joint, the protrusion its limb was
+  /// assigned to (index into protrusions; the limb keeps its MVC joints when
+  /// MVC already put the leaf in it) or -1 (not assigned: MVC joints); #J
+  /// entries, -1 for non-leaves. Empty when limb placement is off.
+  std::vector<int> leafProtrusion;
+  std::vector<Protrusion> protrusions;
   std::vector<std::string> warnings;
 };
 
