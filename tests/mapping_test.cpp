@@ -14,6 +14,22 @@ using namespace sketchanim;
 
 namespace {
 
+// Closed polyline through the corners, resampled evenly at about `step` px.
+Eigen::MatrixX2d resampled(const std::vector<Eigen::Vector2d>& path, double step) {
+  std::vector<double> cum(path.size() + 1, 0.0);
+  for (size_t i = 0; i < path.size(); ++i) cum[i + 1] = cum[i] + (path[(i + 1) % path.size()] - path[i]).norm();
+  const int n = static_cast<int>(cum.back() / step);
+  Eigen::MatrixX2d out(n, 2);
+  size_t seg = 0;
+  for (int i = 0; i < n; ++i) {
+    const double s = cum.back() * i / n;
+    while (cum[seg + 1] < s) ++seg;
+    const double f = (s - cum[seg]) / (cum[seg + 1] - cum[seg]);
+    out.row(i) = ((1 - f) * path[seg] + f * path[(seg + 1) % path.size()]).transpose();
+  }
+  return out;
+}
+
 // Outline with positive shoelace area: body [100,200] x [100,300] (y down),
 // a head bump of radius 30 on top centred at x = 150. Evenly spaced, ~2 px.
 Eigen::MatrixX2d bodyWithBump() {
@@ -31,19 +47,7 @@ Eigen::MatrixX2d bodyWithBump() {
   path.push_back({200, 100});
   path.push_back({200, 300});
   path.push_back({100, 300});
-  // Resample evenly at ~2 px.
-  std::vector<double> cum(path.size() + 1, 0.0);
-  for (size_t i = 0; i < path.size(); ++i) cum[i + 1] = cum[i] + (path[(i + 1) % path.size()] - path[i]).norm();
-  const int n = static_cast<int>(cum.back() / 3.0);
-  Eigen::MatrixX2d out(n, 2);
-  size_t seg = 0;
-  for (int i = 0; i < n; ++i) {
-    const double s = cum.back() * i / n;
-    while (cum[seg + 1] < s) ++seg;
-    const double f = (s - cum[seg]) / (cum[seg + 1] - cum[seg]);
-    out.row(i) = ((1 - f) * path[seg] + f * path[(seg + 1) % path.size()]).transpose();
-  }
-  return out;
+  return resampled(path, 3.0);
 }
 
 Eigen::Vector2d stretch(const Eigen::Vector2d& p) { return {1.8 * (p.x() - 150) + 500, 1.3 * (p.y() - 200) + 420}; }
@@ -194,21 +198,6 @@ TEST(Mapping, Deterministic) {
 
 namespace {
 
-// Closed polyline through the corners, resampled evenly at about `step` px.
-Eigen::MatrixX2d resampled(const std::vector<Eigen::Vector2d>& path, double step) {
-  std::vector<double> cum(path.size() + 1, 0.0);
-  for (size_t i = 0; i < path.size(); ++i) cum[i + 1] = cum[i] + (path[(i + 1) % path.size()] - path[i]).norm();
-  const int n = static_cast<int>(cum.back() / step);
-  Eigen::MatrixX2d out(n, 2);
-  size_t seg = 0;
-  for (int i = 0; i < n; ++i) {
-    const double s = cum.back() * i / n;
-    while (cum[seg + 1] < s) ++seg;
-    const double f = (s - cum[seg]) / (cum[seg + 1] - cum[seg]);
-    out.row(i) = ((1 - f) * path[seg] + f * path[(seg + 1) % path.size()]).transpose();
-  }
-  return out;
-}
 
 // The video body (bodyWithBump) with, in the sketch, a right arm sticking out
 // horizontally: x in [200, 300], y in [110, 140] (half-width 15).

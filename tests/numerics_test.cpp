@@ -107,6 +107,15 @@ bool hasWarning(const PipelineResult& r, const std::string& part) {
                      [&](const std::string& w) { return w.find(part) != std::string::npos; });
 }
 
+/// Every face counter-clockwise with a positive area.
+void expectProperFaces(const Mesh& mesh) {
+  for (int f = 0; f < mesh.F.rows(); ++f) {
+    Eigen::Vector2d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), d = mesh.V.row(mesh.F(f, 2));
+    double area2 = (b - a).x() * (d - a).y() - (b - a).y() * (d - a).x();
+    EXPECT_GT(area2, 0) << "face " << f << " is degenerate or clockwise";
+  }
+}
+
 void expectMovingFrames(const FigureRun& run, int frames) {
   ASSERT_EQ(static_cast<int>(run.frames.size()), frames);
   cv::Mat alpha;
@@ -186,11 +195,7 @@ TEST(Numerics, OnePixelNeckMeshesAndSkinsFinitely) {
   EXPECT_GE(m.minAngleDeg, 5.0) << "the neck was meshed with slivers";
   ASSERT_GT(m.mesh.F.rows(), 0);
   EXPECT_TRUE(m.mesh.V.allFinite());
-  for (int f = 0; f < m.mesh.F.rows(); ++f) {
-    Eigen::Vector2d a = m.mesh.V.row(m.mesh.F(f, 0)), b = m.mesh.V.row(m.mesh.F(f, 1)), d = m.mesh.V.row(m.mesh.F(f, 2));
-    double area2 = (b - a).x() * (d - a).y() - (b - a).y() * (d - a).x();
-    EXPECT_GT(area2, 0) << "face " << f << " is degenerate or clockwise";
-  }
+  expectProperFaces(m.mesh);
   BbwResult w = boundedBiharmonicWeights(m.mesh.V, m.mesh.F, s.joints, s.bones);
   ASSERT_NE(w.status, BbwStatus::Error) << w.message;
   EXPECT_TRUE(w.W.allFinite());
@@ -237,11 +242,7 @@ TEST(Numerics, SliverForcingOutlineMeshesValidly) {
   EXPECT_NE(m.message.find("thin triangles"), std::string::npos) << m.message;
   ASSERT_GT(m.mesh.F.rows(), 0);
   EXPECT_TRUE(m.mesh.V.allFinite());
-  for (int f = 0; f < m.mesh.F.rows(); ++f) {
-    Eigen::Vector2d a = m.mesh.V.row(m.mesh.F(f, 0)), b = m.mesh.V.row(m.mesh.F(f, 1)), d = m.mesh.V.row(m.mesh.F(f, 2));
-    double area2 = (b - a).x() * (d - a).y() - (b - a).y() * (d - a).x();
-    EXPECT_GT(area2, 0) << "face " << f << " is degenerate or clockwise";
-  }
+  expectProperFaces(m.mesh);
   BbwResult w = boundedBiharmonicWeights(m.mesh.V, m.mesh.F, s.joints, s.bones);
   ASSERT_NE(w.status, BbwStatus::Error) << w.message;
   EXPECT_TRUE(w.W.allFinite());
