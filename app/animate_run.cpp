@@ -231,6 +231,7 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
   wo.fps = options.fps > 0 ? options.fps : (video.fps() > 0 ? video.fps() : 24.0);
   wo.transparent = options.transparent;
   wo.background = cv::Scalar(options.background[0], options.background[1], options.background[2]);
+  wo.fast = files.fastEncode;
   std::vector<std::unique_ptr<VideoWriter>> writers;
   for (const auto& out : files.outs) writers.push_back(std::make_unique<VideoWriter>(out, wo));
   std::vector<cv::Mat> sheet;

@@ -20,6 +20,7 @@ struct AnimateFiles {
   std::string previewDir;
   int startFrame = 0;  ///< --start, recorded in the preview data
   bool backgroundGiven = false;
+  bool fastEncode = false;  ///< the encoders' faster settings (the fast preset)
 };
 
 /// Runs the pipeline, streaming frames into a writer for each of files.outs.

@@ -77,6 +77,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   files.report = a.report;
   files.debugDir = a.debug;
   files.videoPath = a.video;
+  files.fastEncode = opt.track.mode == TrackerMode::Fast;
   if (!a.background.empty()) {
     files.backgroundGiven = true;
     cv::Scalar c;
@@ -128,7 +129,7 @@ Registrar reg("animate", "Animate a sketch with the motion of a video (the whole
                 sub.add_option("--background", a->background,
                                "Colour (#rrggbb, white, black, transparent) or image (default: transparent for "
                                "GIF/WebM/PNG, white for MP4)");
-                sub.add_option("--tracker", a->tracker, "Preset: best (default, most accurate) or fast (a faster tracker and frame-0 segmentation at a lower working size)")
+                sub.add_option("--tracker", a->tracker, "Preset: best (default, most accurate) or fast (a faster tracker, frame-0 segmentation at a lower working size, faster encoder settings)")
                     ->check(CLI::IsMember({"best", "fast"}));
                 sub.add_option("--scale-bones", a->scaleBones,
                                "on (default, as the paper): bones stretch with the video's; off: keep sketch lengths")

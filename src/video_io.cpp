@@ -501,13 +501,13 @@ struct VideoWriter::Impl {
                                   "pam_pipe", "-framerate", fpsArg(opt.fps), "-i", "pipe:0", "-an"};
     if (format == VideoFormat::Mp4) {
       ffAlpha = false;
-      args.insert(args.end(), {"-c:v", "libx264", "-preset", "medium", "-crf", std::to_string(std::clamp(opt.crf, 0, 51)),
+      args.insert(args.end(), {"-c:v", "libx264", "-preset", opt.fast ? "veryfast" : "medium", "-crf", std::to_string(std::clamp(opt.crf, 0, 51)),
                                "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4", "-y", target});
     } else {  // WebM
       ffAlpha = opt.transparent;
       args.insert(args.end(), {"-c:v", "libvpx-vp9", "-pix_fmt", ffAlpha ? "yuva420p" : "yuv420p", "-crf",
-                               std::to_string(std::clamp(opt.crf, 0, 63)), "-b:v", "0", "-deadline", "good",
-                               "-cpu-used", "4", "-row-mt", "1", "-auto-alt-ref", "0", "-f", "webm", "-y", target});
+                               std::to_string(std::clamp(opt.crf, 0, 63)), "-b:v", "0", "-deadline", opt.fast ? "realtime" : "good",
+                               "-cpu-used", opt.fast ? "8" : "4", "-row-mt", "1", "-auto-alt-ref", "0", "-f", "webm", "-y", target});
     }
     ff = std::make_unique<FfmpegProcess>(path, args);
   }

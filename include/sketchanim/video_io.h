@@ -95,6 +95,9 @@ struct VideoWriteOptions {
   /// alpha < 128; WebM: VP9 alpha; PNG: alpha channel). Ignored for MP4.
   bool transparent = true;
   int crf = 20;  ///< quality for MP4 (H.264, 0-51) and WebM (VP9, 0-63); lower is better
+  /// Faster encoder settings (x264 preset veryfast instead of medium; VP9
+  /// realtime at cpu-used 8 instead of good at 4): larger files, sooner.
+  bool fast = false;
 };
 
 /// Writes frames (CV_8UC4 BGRA, all the same size; CV_8UC3 BGR is taken as
