@@ -72,17 +72,21 @@ void requireFinite(bool finite, const std::string& what) {
                              " has values that are not finite numbers (a degenerate skeleton or drawing?)");
 }
 
-// Sampled frames for the still-camera background model, then rewound.
-std::vector<cv::Mat> sampleFrames(FrameSource& video, int count) {
+// Sampled frames for the still-camera background model: frame0 (already
+// read; the video is positioned after it) and every step-th frame after it.
+// Leaves the video positioned after frame 0 again.
+std::vector<cv::Mat> sampleFrames(FrameSource& video, const cv::Mat& frame0, int count) {
   std::vector<cv::Mat> out;
   int n = video.frameCount();
   if (count <= 1 || n <= 2) return out;
   int step = std::max(1, n / count);
+  out.push_back(frame0.clone());
   cv::Mat f;
   // Stops after the last sample: the rest of the video is not decoded.
-  for (int i = 0; static_cast<int>(out.size()) < count && video.read(f); ++i)
+  for (int i = 1; static_cast<int>(out.size()) < count && video.read(f); ++i)
     if (i % step == 0) out.push_back(f.clone());
   video.rewind();
+  video.read(f);  // frame 0 again
   return out;
 }
 
@@ -218,10 +222,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
     } else {
       std::vector<cv::Mat> samples;
       if (options.backgroundSamples > 0) {
-        video.rewind();
-        samples = sampleFrames(video, options.backgroundSamples);
-        cv::Mat skip;
-        video.read(skip);  // back to just after frame 0
+        samples = sampleFrames(video, frame0, options.backgroundSamples);
       }
       SegmentResult s = segmentFrame(frame0, input.videoSkeleton, samples, options.frameSegment);
       if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Video, "no character found on the first frame: " + s.message);
