@@ -4,6 +4,12 @@
 //
 //   build/sketchanim_quality [--seeds 10] [--kinds biped,quadruped,inanimate]
 //                            [--max-frames 48] [--json quality.json] [--real ../shared/data]
+//                            [--first-seed 1] [--only-track [--tracker fast|best] [--per-joint]
+//                             [--no-cover-visibility] [--no-redetect] [--reassign]]
+//
+// --only-track scores the tracking stage alone (about 4x faster), with a
+// line per case on stderr (and per joint with --per-joint). --real also runs
+// the silhouette check per real case (silhouetteCheck below).
 //
 // Each stage is scored on its own, fed with the truth of the stages before it,
 // so a number says how good that stage is (segmentation against the true
@@ -96,7 +102,8 @@ struct CaseScore {
   std::string error;
 };
 
-CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs::path& tmp) {
+CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs::path& tmp, bool onlyTrack,
+                    TrackerMode mode, bool perJoint, const TrackOptions& trackBase) {
   CaseScore cs;
   cs.kind = synthKindName(kind);
   cs.seed = seed;
@@ -129,6 +136,48 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
   fs::remove(video);
   if (static_cast<int>(frames.size()) != c.frames) {
     cs.error = "decoded " + std::to_string(frames.size()) + " of " + std::to_string(c.frames) + " frames";
+    return cs;
+  }
+
+  if (onlyTrack) {
+    TrackOptions to = trackBase;
+    to.mode = mode;
+    t0 = Clock::now();
+    Tracks tr = trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps, to);
+    a.add("track_ms_per_frame", msSince(t0) / c.frames);
+    TapVidMetrics tv = tapVidMetrics(c.tracks, tr);
+    a.add("track_delta_avg", tv.positionAccuracy);
+    a.add("track_oa", tv.occlusionAccuracy);
+    a.add("track_aj", tv.averageJaccard);
+    // Where the visibility errors are: truly visible flagged hidden, truly
+    // hidden flagged visible (fractions of all joint-frames after frame 0).
+    double fh = 0, fv = 0, n = 0;
+    for (int f = 1; f < c.frames; ++f)
+      for (int j = 0; j < tr.jointCount(); ++j) {
+        n += 1;
+        if (c.tracks.visible[f][j] && !tr.visible[f][j]) fh += 1;
+        if (!c.tracks.visible[f][j] && tr.visible[f][j]) fv += 1;
+      }
+    if (perJoint) {
+      // Per joint: frames truly visible flagged hidden / truly hidden flagged
+      // visible / visible with error > 8 px at 256 px scale.
+      const double k = 256.0 / std::max(c.width, c.height);
+      for (int j = 0; j < tr.jointCount(); ++j) {
+        int h = 0, v = 0, far = 0;
+        for (int f = 1; f < c.frames; ++f) {
+          h += c.tracks.visible[f][j] && !tr.visible[f][j];
+          v += !c.tracks.visible[f][j] && tr.visible[f][j];
+          far += c.tracks.visible[f][j] && k * (tr.positions[f].row(j) - c.tracks.positions[f].row(j)).norm() > 8;
+        }
+        std::fprintf(stderr, "    joint %-12s fh %2d fv %2d far %2d\n", c.tracks.joints[j].c_str(), h, v, far);
+      }
+    }
+    a.add("track_false_hidden", n > 0 ? fh / n : 0);
+    a.add("track_false_visible", n > 0 ? fv / n : 0);
+    std::fprintf(stderr, "  %s %s seed %d (%s, %.0f fps%s, %d frames): <d> %.3f OA %.3f AJ %.3f fh %.3f fv %.3f\n",
+                 cs.kind.c_str(), c.variant.c_str(), int(seed), synthMotionName(c.motion).c_str(), c.fps,
+                 c.motionBlur ? ", blur" : "", c.frames, tv.positionAccuracy, tv.occlusionAccuracy,
+                 tv.averageJaccard, n > 0 ? fh / n : 0, n > 0 ? fv / n : 0);
     return cs;
   }
 
@@ -221,6 +270,78 @@ std::string fmt(double v, int prec = 3) {
   return buf;
 }
 
+// Issue item 4, the silhouette check: the frame-0 mask, meshed and skinned
+// (BBW + LBS, as the pipeline does for the sketch) by the tracked skeleton,
+// against a segmentation of each frame (segmentFrame seeded by the tracked
+// skeleton, with the video's background samples); IoU per frame. Frames the
+// segmentation refuses are skipped. Also the IoU of the unmoved frame-0 mask
+// (the floor: what no tracking gives).
+void silhouetteCheck(const std::string& name, const fs::path& videoPath, const Skeleton& kv, const cv::Mat& mask0In,
+                     json& out) {
+  std::vector<cv::Mat> frames;
+  double fps = 25;
+  {
+    VideoReader r(videoPath.string());
+    fps = r.info().fps > 0 ? r.info().fps : 25;
+    cv::Mat f;
+    while (r.read(f)) frames.push_back(f.clone());
+  }
+  if (frames.size() < 2) return;
+  std::vector<cv::Mat> samples;
+  const int sstep = std::max<int>(1, int(frames.size()) / 9);
+  for (std::size_t i = 0; i < frames.size() && samples.size() < 9; i += sstep) samples.push_back(frames[i]);
+  cv::Mat mask0 = mask0In;
+  if (mask0.empty()) {
+    SegmentResult s = segmentFrame(frames[0], kv, samples);
+    if (s.status != SegmentStatus::Ok) return;
+    mask0 = s.mask;
+  }
+  Tracks tr = trackFrames(kv, frames, mask0, fps);
+  ContourResult c = traceBoundary(mask0);
+  if (c.status != ContourStatus::Ok) return;
+  MeshResult mr = buildMesh(c.polygon, kv);
+  BbwResult w = boundedBiharmonicWeights(mr.mesh.V, mr.mesh.F, kv.joints, kv.bones);
+  LbsDeformer lbs(mr.mesh.V, w.W);
+  TreeOrder order = bfsOrder(kv, chooseRoot(kv));
+  const cv::Size size = frames[0].size();
+  // Up to 24 frames, evenly spread (segmentation is the slow part).
+  const int F = int(frames.size()), step = std::max(1, (F - 1) / 24);
+  double sum = 0, mn = 1, sum0 = 0;
+  int n = 0, refused = 0;
+  std::string methods;
+  for (int f = step; f < F; f += step) {
+    Skeleton sk = kv;
+    for (int j = 0; j < sk.jointCount(); ++j) {
+      sk.joints(j, 0) = std::clamp(tr.positions[f](j, 0), 0.0, size.width - 1.0);
+      sk.joints(j, 1) = std::clamp(tr.positions[f](j, 1), 0.0, size.height - 1.0);
+    }
+    SegmentResult s = segmentFrame(frames[f], sk, samples);
+    if (s.status != SegmentStatus::Ok) {
+      ++refused;
+      continue;
+    }
+    if (methods.find(s.method) == std::string::npos) methods += (methods.empty() ? "" : ",") + s.method;
+    Eigen::MatrixX2d V;
+    lbs.deform(boneTransforms(kv.joints, tr.positions[f], kv.bones, order), V);
+    cv::Mat warped = silhouette(V, mr.mesh.F, size, 0);
+    double iou = maskIoU(warped, s.mask);
+    sum += iou;
+    mn = std::min(mn, iou);
+    sum0 += maskIoU(mask0, s.mask);
+    ++n;
+  }
+  if (n == 0) {
+    std::printf("| %s | silhouette IoU | no frame segmented (%d refused) |\n", name.c_str(), refused);
+    return;
+  }
+  out["real"]["silhouette_iou_mean"][name] = sum / n;
+  out["real"]["silhouette_iou_min"][name] = mn;
+  out["real"]["silhouette_iou_frozen_mean"][name] = sum0 / n;
+  std::printf("| %s | silhouette IoU mean / min, %d of %d frames (%s; %d refused); unmoved frame-0 mask | %s / %s; %s |\n",
+              name.c_str(), n, n + refused, methods.c_str(), refused, fmt(sum / n).c_str(), fmt(mn).c_str(),
+              fmt(sum0 / n).c_str());
+}
+
 void realData(const fs::path& root, json& out) {
   std::printf("\n### Real material (%s)\n\n| item | measure | value |\n|---|---|---|\n", root.c_str());
   Accum a;
@@ -244,6 +365,8 @@ void realData(const fs::path& root, json& out) {
     cv::Mat sketchMask = loadMask((d / "sketch_mask.png").string());
     fs::path videoPath = fs::exists(d / "video.mp4") ? d / "video.mp4" : d / "video.gif";
     cv::Mat frame0 = readFirstFrame(videoPath.string());
+    silhouetteCheck(name, videoPath, kv,
+                    fs::exists(d / "frame_mask.png") ? loadMask((d / "frame_mask.png").string()) : cv::Mat(), out);
     if (fs::exists(d / "frame_mask.png")) {
       cv::Mat fm = loadMask((d / "frame_mask.png").string());
       // As the pipeline runs it: with about 9 frames sampled from the video
@@ -289,7 +412,22 @@ int main(int argc, char** argv) {
   app.add_option("--max-frames", maxFrames, "Cap on frames per case (0: as generated)");
   app.add_option("--json", jsonPath, "Write the numbers as JSON");
   app.add_option("--real", real, "Also score the real material in this folder (../shared/data)");
+  int firstSeed = 1;
+  bool onlyTrack = false, perJoint = false;
+  std::string tracker = "best";
+  app.add_option("--first-seed", firstSeed, "First seed (cases use seeds first..first+N-1)");
+  app.add_flag("--only-track", onlyTrack, "Score the tracking stage only (faster; per-case lines on stderr)");
+  app.add_flag("--per-joint", perJoint, "With --only-track: per-joint visibility and distance errors on stderr");
+  TrackOptions trackBase;
+  bool noCover = false, noRedetect = false, reassign = false;
+  app.add_flag("--reassign", reassign, "With --only-track: re-assign dropped points to other bones (TrackOptions::reassign)");
+  app.add_flag("--no-cover-visibility", noCover, "With --only-track: visibility by the live fraction only");
+  app.add_flag("--no-redetect", noRedetect, "With --only-track: no whole-skeleton re-detection");
+  app.add_option("--tracker", tracker, "Tracker preset for --only-track: fast or best");
   CLI11_PARSE(app, argc, argv);
+  trackBase.visibilityByCover = !noCover;
+  trackBase.redetect = !noRedetect;
+  trackBase.reassign = reassign;
 
   fs::path tmp = fs::temp_directory_path() / ("sketchanim_quality_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
@@ -301,7 +439,8 @@ int main(int argc, char** argv) {
       {"iou_sketch", "seg IoU sketch"},      {"iou_frame", "seg IoU frame"},
       {"map_err_mean_pct", "map err mean %"}, {"map_err_max_pct", "map err max %"},
       {"track_delta_avg", "track <δ>avg"},    {"track_oa", "track OA"},
-      {"track_aj", "track AJ"},               {"anim_iou", "anim IoU"},
+      {"track_aj", "track AJ"},               {"track_false_hidden", "false hidden"},
+      {"track_false_visible", "false visible"}, {"anim_iou", "anim IoU"},
       {"anim_bone_angle_deg", "bone angle °"}, {"anim_flipped_pct", "flipped tri %"},
       {"anim_area_p95", "area p95"},          {"anim_jitter", "jitter px"},
       {"track_ms_per_frame", "track ms/frame"}, {"decode_ms_per_frame", "decode ms/frame"},
@@ -311,8 +450,9 @@ int main(int argc, char** argv) {
   auto start = Clock::now();
   std::map<std::string, Accum> perKind;
   for (SynthKind kind : kindList) {
-    for (int s = 1; s <= seeds; ++s) {
-      CaseScore cs = scoreCase(kind, static_cast<std::uint64_t>(s), maxFrames, tmp);
+    for (int s = firstSeed; s < firstSeed + seeds; ++s) {
+      CaseScore cs = scoreCase(kind, static_cast<std::uint64_t>(s), maxFrames, tmp, onlyTrack,
+                               trackerModeFromString(tracker), perJoint, trackBase);
       std::fprintf(stderr, "%s seed %d: %s (%.0f s)\n", cs.kind.c_str(), s, cs.error.empty() ? "ok" : cs.error.c_str(),
                    msSince(start) / 1000);
       json cj = {{"kind", cs.kind}, {"seed", s}};

@@ -5,6 +5,8 @@
 //
 //   sketchanim_bench --benchmark_filter=BM_Track
 // BM_TrackStep/<mode 0 fast, 1 best>/<side: 256, 512, 720 (=1280x720)>/<threads>
+// BM_TrackStepWithout: the same at 512 without visibility-by-cover and
+// re-detection (TrackOptions), for before/after pairs.
 #include <benchmark/benchmark.h>
 
 #include <map>
@@ -50,10 +52,12 @@ const Clip& clip(int side) {
   return cache.emplace(side, std::move(k)).first->second;
 }
 
-void BM_TrackStep(benchmark::State& state) {
+void trackStep(benchmark::State& state, bool without) {
   const Clip& c = clip(static_cast<int>(state.range(1)));
   TrackOptions o;
   o.mode = state.range(0) == 0 ? TrackerMode::Fast : TrackerMode::Best;
+  // without: no cover visibility and no re-detection (before/after pairs).
+  if (without) o.visibilityByCover = o.redetect = false;
   const int threads = cv::getNumThreads();
   cv::setNumThreads(static_cast<int>(state.range(2)));
   std::unique_ptr<SkeletonTracker> tracker;
@@ -73,6 +77,8 @@ void BM_TrackStep(benchmark::State& state) {
   state.SetLabel(std::string(trackerModeName(o.mode)) + " " + std::to_string(c.frames[0].cols) + "x" +
                  std::to_string(c.frames[0].rows) + " J=" + std::to_string(c.skel.jointCount()));
 }
+void BM_TrackStep(benchmark::State& state) { trackStep(state, false); }
+void BM_TrackStepWithout(benchmark::State& state) { trackStep(state, true); }
 BENCHMARK(BM_TrackStep)
     ->ArgsProduct({{0, 1}, {256, 512, 720}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
@@ -88,6 +94,11 @@ void BM_TrackSetup(benchmark::State& state) {
   }
   state.SetLabel(trackerModeName(o.mode));
 }
+BENCHMARK(BM_TrackStepWithout)
+    ->ArgsProduct({{0, 1}, {512}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 BENCHMARK(BM_TrackSetup)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -19,8 +19,22 @@
 //     at their current estimate (live points) or at the prediction from their
 //     bone's joints (lost points), with a forward-backward check: this removes
 //     drift and re-acquires points after an occlusion.
+//  6. visibility from what covers each joint now (decideVisibility): live
+//     points near the joint's position that belong to other bones, with few
+//     of its own bones' points left, hide it (as the synthetic truth: a joint
+//     is hidden when a part that does not own it is on top);
+//  7. when few live points agree with frame 0 (tracking lost), the whole
+//     frame-0 character is searched over the frame with rotation (redetect)
+//     and adopted when it re-matches clearly more points.
 // Best also finds the whole character's shift from the previous frame by
 // coarse masked template matching before the flow (jumps, hops).
+//
+// Measured (session 4, synthetic seeds 1-10 / 11-20, 30 cases each, Best):
+// visibility by cover + re-detection took <delta>avg/OA/AJ from
+// 0.804/0.775/0.697 to 0.836/0.825/0.725 (seeds 1-10) and from
+// 0.848/0.810/0.721 to 0.856/0.827/0.731 (11-20). Re-assigning points
+// dropped by a fit to another bone that they move with (reassign) was
+// neutral (0.835/0.825/0.723) and is off.
 //
 // Measured and dropped (synthetic benchmark, 12 cases): a trunk translation +
 // rotation search against frame 0 (slides on flat-coloured trunks: -0.06
@@ -111,6 +125,11 @@ struct SkeletonTracker::Impl {
   std::vector<float> boneT;    // projection parameter along the bone, 0 at bones(b,0)
   std::vector<float> texture;  // texture weight from frame 0
   std::vector<int> homeJoint;  // nearest joint whose neighbourhood holds the point
+  std::vector<float> ref0;     // frame-0 grey value at each point
+  std::vector<int> dropped;    // points dropped by the fits this frame
+  std::vector<double> sampleRadius;  // per joint, as used for the neighbourhoods
+  int redetections = 0;        // re-detections adopted (diagnostic)
+  int redetectWait = 1, redetectNext = 0;  // back-off after failed attempts
 
   // Joint neighbourhoods.
   struct Nbr {
@@ -128,6 +147,7 @@ struct SkeletonTracker::Impl {
   std::vector<bool> vis;
   std::vector<double> len0;  // frame-0 length of the bone to the parent
   std::vector<int> subtreeSize;  // joints in the subtree of each joint (itself included)
+  std::vector<double> jointRadius;  // neighbourhood radius per joint (work pixels)
 
   cv::Mat toWorkGray(const cv::Mat& bgr) const {
     if (bgr.empty() || bgr.type() != CV_8UC3)
@@ -202,6 +222,8 @@ struct SkeletonTracker::Impl {
       radius[j] = std::clamp(0.45 * shortest, 6.0 * std::min(1.0, scale * 2), std::max(6.0, 0.05 * diag));
     }
     double band = opt.bandRadius > 0 ? opt.bandRadius * scale : std::max(4.0, 0.3 * medianLen);
+    jointRadius = radius;
+    sampleRadius = radius;
 
     cv::Mat mask;
     if (!mask0.empty()) {
@@ -288,6 +310,122 @@ struct SkeletonTracker::Impl {
     cur = p0;
     alive.assign(p0.size(), 1);
     quality.assign(p0.size(), 1.f);
+    ref0.resize(p0.size());
+    for (size_t i = 0; i < p0.size(); ++i) ref0[i] = sampleGray(gray0, p0[i].x, p0[i].y);
+  }
+
+  /// Points whose grey value here agrees with frame 0's (within 20): the
+  /// live points at their positions (live = true), or all points at their
+  /// positions predicted from the pose (how well the pose explains the frame).
+  int agreeingPoints(const cv::Mat& gray, bool live) const {
+    int n = 0;
+    for (size_t i = 0; i < cur.size(); ++i) {
+      if (live && !alive[i]) continue;
+      Vec2 q = live ? Vec2(cur[i].x, cur[i].y) : predict(int(i));
+      if (q.allFinite() && std::abs(sampleGray(gray, q.x(), q.y()) - ref0[i]) < 20.f) ++n;
+    }
+    return n;
+  }
+
+  /// Whole-skeleton re-detection when tracking is lost: the frame-0
+  /// character (its sampled points' region, masked) is matched against the
+  /// whole frame at a coarse scale over a range of rotations; the best
+  /// placement warps frame 0 for an LK re-match of every point. Adopted
+  /// (points and joints reset to the placement) when it brings back clearly
+  /// more points agreeing with frame 0 than the tracked state has.
+  bool redetect(const cv::Mat& gray, int agreeingNow) {
+    if (p0.size() < 20) return false;
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (const auto& p : p0) x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+    const double side = std::max(x1 - x0, y1 - y0);
+    if (side < 8) return false;
+    const double f = std::max(1.0, side / 40.0);
+    const Vec2 c0(0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    // Square template canvas (coarse pixels) holding the character at any rotation.
+    const double half = 0.5 * std::hypot(x1 - x0, y1 - y0) + 2 * pointSpacing;
+    const int ts = std::max(8, int(std::ceil(2 * half / f)));
+    cv::Mat search;
+    cv::resize(gray, search, cv::Size(std::max(1, int(std::lround(workSize.width / f))),
+                                      std::max(1, int(std::lround(workSize.height / f)))), 0, 0, cv::INTER_AREA);
+    if (search.cols <= ts || search.rows <= ts) return false;
+    cv::Mat sf;
+    search.convertTo(sf, CV_32F);
+    double bestCost = 1e300, bestAng = 0;
+    cv::Point2d bestC;
+    const double stepDeg = opt.redetectStep > 0 ? opt.redetectStep : (opt.mode == TrackerMode::Fast ? 15.0 : 7.5);
+    const double range = opt.redetectRange * M_PI / 180, stepA = stepDeg * M_PI / 180;
+    for (double ang = -range; ang <= range + 1e-9; ang += stepA) {
+      // coarse template: q = R (p - c0) / f + (ts/2, ts/2)
+      double cs = std::cos(ang) / f, sn = std::sin(ang) / f;
+      cv::Mat aff = (cv::Mat_<double>(2, 3) << cs, -sn, 0.5 * ts - (cs * c0.x() - sn * c0.y()), sn, cs,
+                     0.5 * ts - (sn * c0.x() + cs * c0.y()));
+      cv::Mat tmpl, tf;
+      cv::warpAffine(gray0, tmpl, aff, cv::Size(ts, ts), cv::INTER_AREA, cv::BORDER_CONSTANT);
+      tmpl.convertTo(tf, CV_32F);
+      cv::Mat mask(ts, ts, CV_8UC1, cv::Scalar(0));
+      int rad = std::max(1, int(std::lround(0.75 * pointSpacing / f)));
+      for (const auto& p : p0) {
+        double qx = cs * (p.x - c0.x()) - sn * (p.y - c0.y()) + 0.5 * ts, qy = sn * (p.x - c0.x()) + cs * (p.y - c0.y()) + 0.5 * ts;
+        cv::circle(mask, cv::Point(int(qx), int(qy)), rad, 255, cv::FILLED);
+      }
+      double area = cv::countNonZero(mask);
+      if (area < 8) continue;
+      cv::Mat res;
+      cv::matchTemplate(sf, tf, res, cv::TM_SQDIFF, mask);
+      double mn;
+      cv::Point loc;
+      cv::minMaxLoc(res, &mn, nullptr, &loc, nullptr);
+      double cost = mn / area;
+      if (cost < bestCost) bestCost = cost, bestAng = ang, bestC = cv::Point2d((loc.x + 0.5 * ts) * f, (loc.y + 0.5 * ts) * f);
+    }
+    if (!(bestCost < 1e300)) return false;
+    Mat2 R;
+    R << std::cos(bestAng), -std::sin(bestAng), std::sin(bestAng), std::cos(bestAng);
+    Vec2 t = Vec2(bestC.x, bestC.y) - R * c0;  // q = R p + t
+    // LK re-match of every point from frame 0 warped by the placement.
+    cv::Mat aff = (cv::Mat_<double>(2, 3) << R(0, 0), R(0, 1), t.x(), R(1, 0), R(1, 1), t.y());
+    cv::Mat warped;
+    cv::warpAffine(gray0, warped, aff, workSize, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    std::vector<cv::Point2f> from(p0.size()), to, back;
+    for (size_t i = 0; i < p0.size(); ++i) {
+      Vec2 q = R * Vec2(p0[i].x, p0[i].y) + t;
+      from[i] = cv::Point2f(float(q.x()), float(q.y()));
+    }
+    to = from;
+    std::vector<unsigned char> st1, st2;
+    std::vector<float> e1, e2;
+    cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    cv::calcOpticalFlowPyrLK(warped, gray, from, to, st1, e1, cv::Size(15, 15), 2, crit, cv::OPTFLOW_USE_INITIAL_FLOW);
+    back = from;
+    cv::calcOpticalFlowPyrLK(gray, warped, to, back, st2, e2, cv::Size(15, 15), 2, crit, cv::OPTFLOW_USE_INITIAL_FLOW);
+    std::vector<unsigned char> ok(p0.size(), 0);
+    int n = 0;
+    const float lim = float(2 * f + 4);
+    for (size_t i = 0; i < p0.size(); ++i) {
+      if (!st1[i] || !st2[i]) continue;
+      float fb = std::hypot(back[i].x - from[i].x, back[i].y - from[i].y);
+      float moved = std::hypot(to[i].x - from[i].x, to[i].y - from[i].y);
+      if (fb > opt.fbThreshold || moved > lim || e1[i] > 14.f) continue;
+      if (to[i].x < 0 || to[i].y < 0 || to[i].x >= workSize.width || to[i].y >= workSize.height) continue;
+      if (std::abs(sampleGray(gray, to[i].x, to[i].y) - ref0[i]) >= 20.f) continue;
+      ok[i] = 1;
+      ++n;
+    }
+    if (n < opt.redetectGain * agreeingNow || n < 0.2 * double(p0.size())) return false;
+    for (size_t i = 0; i < p0.size(); ++i) {
+      alive[i] = ok[i];
+      cur[i] = ok[i] ? to[i] : from[i];
+      quality[i] = 0.5f;
+    }
+    for (int j = 0; j < J; ++j) {
+      pos[j] = R * j0[j] + t;
+      A[j] = R;
+      b[j] = pos[j];
+    }
+    prevPos = pos;
+    lastShift = Vec2::Zero();
+    ++redetections;
+    return true;
   }
 
   /// Prediction of point i from its bone's joint transforms (blend along the bone).
@@ -522,7 +660,10 @@ struct SkeletonTracker::Impl {
       if (homeJoint[i] != j) continue;
       Vec2 d = Vec2(p0[i].x, p0[i].y) - j0[j];
       double res = (Ak * d + bk - Vec2(cur[i].x, cur[i].y)).norm();
-      if (res > opt.outlierResidual + 0.1 * d.norm()) alive[i] = 0;
+      if (res > opt.outlierResidual + 0.1 * d.norm()) {
+        alive[i] = 0;
+        dropped.push_back(i);
+      }
     }
     return frac;
   }
@@ -567,6 +708,89 @@ struct SkeletonTracker::Impl {
       }
       b[j] = q;
       vis[j] = frac[j] >= opt.minVisibleFraction;
+    }
+  }
+
+  /// Points dropped by their joints' fits (moving with something else) that
+  /// move like another bone near them in frame 0 are given to that bone (a
+  /// frame-0 overlap, e.g. crossed legs, put them on the wrong one) and kept.
+  void reassignDropped() {
+    const int B = skel.boneCount();
+    for (int i : dropped) {
+      if (alive[i]) continue;
+      Vec2 p(p0[i].x, p0[i].y), q(cur[i].x, cur[i].y);
+      int old = bone[i];
+      double oldRes = (predict(i) - q).norm();
+      int bestK = -1;
+      double bestRes = 1e300, bestT = 0;
+      for (int k = 0; k < B; ++k) {
+        if (k == old) continue;
+        int a = skel.bones(k, 0), c = skel.bones(k, 1);
+        double t;
+        double d = segmentDistance(p, j0[a], j0[c], &t);
+        if (d > opt.reassignDistance * std::max(sampleRadius[a], sampleRadius[c])) continue;
+        Vec2 qa = A[a] * (p - j0[a]) + b[a], qc = A[c] * (p - j0[c]) + b[c];
+        double res = ((1 - t) * qa + t * qc - q).norm();
+        if (res < bestRes) bestRes = res, bestK = k, bestT = t;
+      }
+      if (bestK < 0 || bestRes > opt.outlierResidual || bestRes > 0.5 * oldRes) continue;
+      // Move the point's neighbourhood membership from the old bone's joints to the new one's.
+      for (int j : {int(skel.bones(old, 0)), int(skel.bones(old, 1))}) {
+        Nbr& n = nbr[j];
+        for (size_t k = 0; k < n.idx.size(); ++k)
+          if (n.idx[k] == i) {
+            n.total -= n.w[k];
+            n.idx.erase(n.idx.begin() + k);
+            n.w.erase(n.w.begin() + k);
+            break;
+          }
+      }
+      bone[i] = bestK;
+      boneT[i] = float(bestT);
+      homeJoint[i] = -1;
+      double homeD = 1e300;
+      for (int j : {int(skel.bones(bestK, 0)), int(skel.bones(bestK, 1))}) {
+        double d = (p - j0[j]).norm();
+        if (d > sampleRadius[j]) continue;
+        double sigma = 0.6 * sampleRadius[j];
+        double w = std::exp(-d * d / (2 * sigma * sigma)) * texture[i];
+        nbr[j].idx.push_back(i);
+        nbr[j].w.push_back(w);
+        nbr[j].total += w;
+        if (d < homeD) homeD = d, homeJoint[i] = j;
+      }
+      alive[i] = 1;
+      quality[i] = 0.5f;
+    }
+    dropped.clear();
+  }
+
+  /// Visibility from what is on top at each joint's position now: the live
+  /// points (points that pass the flow checks are seen, the ones under an
+  /// occluder are lost) within a small radius of the joint, split into the
+  /// joint's own (points of bones incident to it) and foreign ones. A joint
+  /// is hidden when foreign points cover it and few own points are left, or
+  /// when no point is left around it and its neighbourhood is lost.
+  void decideVisibility(const std::vector<double>& frac) {
+    std::vector<double> own(J, 0.0), foreign(J, 0.0);
+    for (int j = 0; j < J; ++j) {
+      const double r = std::max(2.5 * pointSpacing, opt.visibilityRadius * jointRadius[j]);
+      const double r2 = r * r, s2 = 2 * (0.6 * r) * (0.6 * r);
+      for (size_t i = 0; i < cur.size(); ++i) {
+        if (!alive[i]) continue;
+        double dx = cur[i].x - pos[j].x(), dy = cur[i].y - pos[j].y();
+        double d2 = dx * dx + dy * dy;
+        if (d2 > r2) continue;
+        double w = std::exp(-d2 / s2) * quality[i];
+        int k = bone[i];
+        if (skel.bones(k, 0) == j || skel.bones(k, 1) == j) own[j] += w;
+        else foreign[j] += w;
+      }
+    }
+    for (int j = 0; j < J; ++j) {
+      bool covered = foreign[j] > 0 && own[j] < opt.visibleOwnRatio * foreign[j];
+      bool lost = frac[j] < opt.minVisibleFraction && own[j] + foreign[j] <= 0;
+      vis[j] = !covered && !lost;
     }
   }
 
@@ -793,8 +1017,11 @@ struct SkeletonTracker::Impl {
     std::vector<Mat2> prevA = A;
     std::vector<double> frac(J, 0.0);
     prevPos = pos;
+    dropped.clear();
     for (int j = 0; j < J; ++j) frac[j] = fitJoint(j);
     placeJoints(frac, prevA);
+    if (opt.reassign) reassignDropped();
+    dropped.clear();
     if (opt.boneSearch) boneSearch(gray, frac);
     if (rematchInterval > 0 && frame % rematchInterval == 0) {
       rematch(gray);
@@ -807,6 +1034,40 @@ struct SkeletonTracker::Impl {
       for (int j = 0; j < J; ++j) frac[j] = fitJoint(j);
       placeJoints(frac, prevA2);
     }
+    if (opt.redetect && (opt.mode == TrackerMode::Best || opt.redetectInFast) && p0.size() > 0) {
+      // Lost: few live points agree with frame 0. (Measured and dropped: also
+      // requiring the points placed by the pose to agree less than 0.8 x as
+      // often as on frame 1: flat colours agree anywhere, lamp seed 5 / plant
+      // seed 9 fell from 0.42 / 0.72 to 0.14 / 0.46 <delta>avg.)
+      int agree = agreeingPoints(gray, true);
+      bool lost = agree < opt.redetectBelow * double(p0.size());
+      bool adopted = false;
+      if (lost && frame >= redetectNext) {
+        adopted = redetect(gray, agree);
+        // Failed attempts back off (1, 2, 4 .. redetectMaxWait frames): a
+        // clip where the points are merely sparse (Fast's LK) does not pay
+        // for a search every frame.
+        const int maxWait = opt.redetectMaxWait > 0 ? opt.redetectMaxWait : (opt.mode == TrackerMode::Fast ? 16 : 1);
+        redetectWait = adopted ? 1 : std::min(maxWait, 2 * redetectWait);
+        redetectNext = frame + (adopted ? 1 : redetectWait);
+      } else if (!lost) {
+        redetectWait = 1;
+      }
+      if (adopted) {
+        std::vector<Mat2> prevA3 = A;
+        for (int j = 0; j < J; ++j) frac[j] = fitJoint(j);
+        placeJoints(frac, prevA3);
+        if (opt.boneSearch) boneSearch(gray, frac);
+        rematch(gray);
+        for (int j = 0; j < J; ++j) {
+          A[j] = prevA3[j];
+          b[j] = prevPos[j];
+        }
+        for (int j = 0; j < J; ++j) frac[j] = fitJoint(j);
+        placeJoints(frac, prevA3);
+      }
+    }
+    if (opt.visibilityByCover) decideVisibility(frac);
     prevGray = gray;
     return result();
   }

@@ -292,6 +292,91 @@ TEST(TrackBest, JumpFasterThanTheFlow) {
   for (int j = 0; j < 3; ++j) EXPECT_LT(maxError(t, truth, j), 2.0) << "joint " << j;
 }
 
+TEST_P(TrackModes, LostAfterATeleportAndReDetected) {
+  // The character jumps 150 px right and 110 px down and turns 20 degrees
+  // between two frames (far beyond the flow and the coarse shift), on a
+  // textured background, then stays: the whole-skeleton re-detection has to
+  // find it again; without it the track stays lost.
+  Character c = makeCharacter();
+  c.size = cv::Size(360, 320);
+  c.bg = texture(c.size, 31, 3.0);
+  for (Layer* l : {&c.body, &c.arm}) {
+    cv::Mat col = texture(c.size, l == &c.body ? 7 : 11), m = cv::Mat::zeros(c.size, CV_8UC1);
+    l->mask.copyTo(m(cv::Rect(0, 0, 160, 160)));
+    l->colour = col;
+    l->mask = m;
+  }
+  c.mask0 = cv::Mat::zeros(c.size, CV_8UC1);
+  cv::bitwise_or(c.body.mask, c.arm.mask, c.mask0);
+  c.skel.imageWidth = c.size.width;
+  c.skel.imageHeight = c.size.height;
+  std::vector<cv::Mat> frames;
+  std::vector<Eigen::MatrixX2d> truth;
+  for (int f = 0; f < 10; ++f) {
+    cv::Mat m = f < 4 ? rigid(0, {}, {1.0 * f, 0}) : rigid(20 * M_PI / 180, {75, 80}, {150, 110});
+    frames.push_back(composite(c.bg, {c.body, c.arm}, {m, m}));
+    Eigen::MatrixX2d p = c.skel.joints;
+    for (int j = 0; j < 3; ++j) p.row(j) = apply(m, c.skel.joints.row(j).transpose()).transpose();
+    truth.push_back(p);
+  }
+  TrackOptions o;
+  o.mode = GetParam();
+  o.redetectInFast = true;  // off by default in Fast (cost); the mechanism is the same
+  Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
+  for (int f = 5; f < 10; ++f)
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_LT((t.positions[f].row(j) - truth[f].row(j)).norm(), 3.0) << "frame " << f << " joint " << j;
+      EXPECT_TRUE(t.visible[f][j]) << "frame " << f << " joint " << j;
+    }
+  o.redetect = false;
+  Tracks lost = trackFrames(c.skel, frames, c.mask0, 10, o);
+  EXPECT_GT((lost.positions[9].row(0) - truth[9].row(0)).norm(), 20.0);
+}
+
+TEST(TrackVisibility, CoveredByAnotherPartOfTheCharacter) {
+  // A second arm (its own bone from the neck, drawn in front) swings down
+  // over the first arm's hand and back: the hand is hidden while the other
+  // arm covers it (the other arm's points are what is seen there); the neck
+  // and pelvis, covered only by their own parts, stay visible.
+  Character c = makeCharacter();
+  c.size = cv::Size(200, 200);
+  c.bg = cv::Mat(c.size, CV_8UC3, cv::Scalar(235, 235, 235));
+  const int dy = 40;  // everything 40 px lower than in makeCharacter
+  for (Layer* l : {&c.body, &c.arm}) {
+    cv::Mat m = cv::Mat::zeros(c.size, CV_8UC1);
+    l->mask.copyTo(m(cv::Rect(0, dy, 160, 160)));
+    l->colour = texture(c.size, l == &c.body ? 7 : 11);
+    l->mask = m;
+  }
+  Layer arm2;
+  arm2.colour = texture(c.size, 41);
+  arm2.mask = cv::Mat::zeros(c.size, CV_8UC1);
+  cv::rectangle(arm2.mask, cv::Rect(52, 24, 16, 68), 255, cv::FILLED);  // up from the neck, 66 px
+  Skeleton s = makeSkeleton({{60, 110 + dy}, {60, 50 + dy}, {110, 50 + dy}, {60, 28}}, {{0, 1}, {1, 2}, {1, 3}},
+                            c.size.width, c.size.height);
+  c.mask0 = cv::Mat::zeros(c.size, CV_8UC1);
+  cv::bitwise_or(c.body.mask, c.arm.mask, c.mask0);
+  cv::bitwise_or(arm2.mask, c.mask0, c.mask0);
+  // The second arm's angle about the neck: up, turning to 90 degrees (lying
+  // over the first arm, its end beyond the hand), and back.
+  std::vector<double> deg = {0, 0, 15, 30, 45, 60, 75, 90, 90, 90, 90, 90, 75, 60, 45, 30, 15, 0, 0, 0};
+  std::vector<cv::Mat> frames;
+  cv::Mat still = rigid(0, {}, {});
+  for (double d : deg)
+    frames.push_back(composite(c.bg, {c.body, c.arm, arm2}, {still, still, rigid(d * M_PI / 180, {60, 50.0 + dy}, {})}));
+  for (TrackerMode mode : {TrackerMode::Best, TrackerMode::Fast}) {
+    TrackOptions o;
+    o.mode = mode;
+    Tracks t = trackFrames(s, frames, c.mask0, 10, o);
+    for (int f = 8; f <= 11; ++f) EXPECT_FALSE(t.visible[f][2]) << trackerModeName(mode) << " frame " << f;
+    for (int f = 0; f < 20; ++f) {
+      EXPECT_TRUE(t.visible[f][0]) << trackerModeName(mode) << " frame " << f;
+      EXPECT_TRUE(t.visible[f][1]) << trackerModeName(mode) << " frame " << f;
+    }
+    for (int f = 0; f < 3; ++f) EXPECT_TRUE(t.visible[f][2]) << trackerModeName(mode) << " frame " << f;
+  }
+}
+
 TEST(TrackSmooth, KeepsFrameZeroAndConstantVelocityAndReducesNoise) {
   Tracks t;
   t.width = t.height = 100;

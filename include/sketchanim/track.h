@@ -7,8 +7,11 @@
 // are found by an articulated search (each bone turned about its parent
 // joint, scored by frame-0 appearance); fast whole-body motion by a coarse
 // template match before the flow (Best).
-// A joint whose neighbourhood points are lost (occluded) is hidden and carried
-// with its parent by the skeleton until its points are re-acquired.
+// A joint whose neighbourhood points are lost (occluded) is carried with its
+// parent by the skeleton until its points are re-acquired; a joint is hidden
+// when the points seen at its position belong to other parts (or none are
+// left). When tracking is lost (Best), the whole frame-0 character is
+// searched for over the frame (with rotation) and tracking resumes there.
 //
 // Coordinates are pixels of the video frame: origin at the top-left pixel
 // corner, x to the right, y down; points are (x, y).
@@ -91,6 +94,35 @@ struct TrackOptions {
   /// A joint is hidden when the weight of its live neighbourhood points falls
   /// below this fraction of its frame-0 weight.
   double minVisibleFraction = 0.15;
+  /// Visibility from what covers the joint now (see decideVisibility in
+  /// track.cpp): the live points within visibilityRadius x the joint's
+  /// neighbourhood radius of its position; hidden when the joint's own
+  /// points weigh less than visibleOwnRatio x the others'. false: hidden
+  /// only by minVisibleFraction.
+  bool visibilityByCover = true;
+  double visibilityRadius = 0.5;
+  double visibleOwnRatio = 0.5;
+  /// Whole-skeleton re-detection (Best; Fast only with redetectInFast) when tracking is lost (fewer
+  /// than redetectBelow x the sampled points live and agree with frame 0's
+  /// grey values; failed attempts back off, 1, 2, 4 .. redetectMaxWait
+  /// frames): frame 0's character matched over the whole frame at a
+  /// coarse scale, turned over +-redetectRange degrees (steps of
+  /// redetectStep), then every point re-matched by LK; adopted when it
+  /// brings back at least redetectGain x as many agreeing points.
+  bool redetect = true;
+  /// Measured: Fast's sparse LK points look lost on ordinary clips (live
+  /// agreeing fraction 0.1-0.4 between its re-matches), so the search runs
+  /// often: 512x512 walk 21 ms/frame CPU instead of 11 even with the back-off.
+  bool redetectInFast = false;
+  double redetectBelow = 0.35;
+  double redetectRange = 60;
+  double redetectStep = 0;  ///< 0 = mode default (Best 7.5, Fast 15)
+  double redetectGain = 1.5;
+  /// 0 = mode default: Best 1 (tries every lost frame; measured: a back-off
+  /// to 16 took lamp seed 5 / plant seed 9 from 0.42 / 0.72 to 0.08 / 0.46
+  /// <delta>avg), Fast 16 (see redetectInFast; without the back-off 25 fps
+  /// instead of 65 at 512x512).
+  int redetectMaxWait = 0;
   /// A joint is placed by its own points' fit while their live weight is at
   /// least this fraction of its frame-0 weight; below, it is carried with its
   /// parent by the skeleton.
@@ -99,6 +131,15 @@ struct TrackOptions {
   /// pixels, plus 10% of their distance to the joint) are dropped as moving
   /// with something else (an occluder, another part).
   double outlierResidual = 3.0;
+  /// Points dropped by a fit are given to another bone within
+  /// reassignDistance x its joints' neighbourhood radius in frame 0 when they
+  /// move like it (residual within outlierResidual, and at most half the
+  /// residual to their own bone): parts overlapping in frame 0. Off:
+  /// measured neutral (synthetic seeds 1-10: 0.836/0.825/0.725 ->
+  /// 0.835/0.825/0.723 <delta>avg/OA/AJ; crossed-leg biped 5 +0.07, biped 2
+  /// and quadruped 6 -0.03).
+  bool reassign = false;
+  double reassignDistance = 1.0;
   /// A bone's length may change by at most this fraction per frame.
   double maxBoneStretchPerFrame = 0.12;
   /// A bone's length stays within [1/maxBoneScale, maxBoneScale] x its frame-0 length.
