@@ -20,7 +20,9 @@ namespace fs = std::filesystem;
 struct ReaderSource::Impl {
   VideoReader reader;
   int start;
-  Impl(const std::string& p, int s) : reader(p), start(s) {}
+  // No counting pass for MP4/MOV (their sample table gives the count; the
+  // pass's checks happen while the pipeline reads): one decode of the video fewer.
+  Impl(const std::string& p, int s) : reader(p, videoLimitDefaults(), FrameCounting::Container), start(s) {}
   void skip() {
     cv::Mat frame;
     for (int i = 0; i < start; ++i)
@@ -247,6 +249,10 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
   };
   auto progress = [&](const std::string& stage, double f) { ctx.progress(stage, f); };
   PipelineResult r = animate(input, video, options, begin, sink, progress);
+  // A warning the reader found while reading (see FrameCounting::Container).
+  if (const auto* rs = dynamic_cast<const ReaderSource*>(&video);
+      rs && !rs->warning().empty() && rs->warning() != files.videoWarningShown)
+    r.warnings.push_back(files.videoPath + ": " + rs->warning());
   for (auto& w : writers) w->close();
   ctx.endProgress();
   for (const auto& w : r.warnings) ctx.warn(w);

@@ -21,6 +21,7 @@ struct AnimateFiles {
   int startFrame = 0;  ///< --start, recorded in the preview data
   bool backgroundGiven = false;
   bool fastEncode = false;  ///< the encoders' faster settings (the fast preset)
+  std::string videoWarningShown;  ///< the reader's warning already printed before the run
 };
 
 /// Runs the pipeline, streaming frames into a writer for each of files.outs.

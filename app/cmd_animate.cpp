@@ -77,6 +77,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   files.report = a.report;
   files.debugDir = a.debug;
   files.videoPath = a.video;
+  files.videoWarningShown = video.warning();
   files.fastEncode = opt.track.mode == TrackerMode::Fast;
   if (!a.background.empty()) {
     files.backgroundGiven = true;

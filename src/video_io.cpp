@@ -87,6 +87,32 @@ void checkVideoLimits(const std::string& path, int w, int h, const VideoLimits& 
                                std::to_string(limits.maxSide) + " pixels per side (--max-video-side raises it)");
 }
 
+/// Intervals between frame timestamps, to notice a variable frame rate: the
+/// stages take frames as evenly spaced, so such a video plays at a changed speed.
+struct FrameSteps {
+  double prevMs = -1, minStep = 1e300, maxStep = 0;
+  void add(double ms) {
+    if (std::isfinite(ms) && prevMs >= 0 && ms > prevMs) {
+      minStep = std::min(minStep, ms - prevMs);
+      maxStep = std::max(maxStep, ms - prevMs);
+    }
+    if (std::isfinite(ms)) prevMs = ms;
+  }
+  /// The warning, or "" for a constant rate.
+  std::string warning(double fps) const {
+    if (!(maxStep > 0 && maxStep > 1.5 * minStep && maxStep - minStep > 5)) return "";
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "variable frame rate (frames %.0f to %.0f ms apart); frames are used as evenly spaced at %.3g fps",
+                  minStep, maxStep, fps);
+    return buf;
+  }
+};
+
+std::string countMismatch(long long header, int decoded) {
+  return "the header says " + std::to_string(header) + " frames but " + std::to_string(decoded) + " can be decoded";
+}
+
 }  // namespace
 
 // ----------------------------------------------------------------- reader --
@@ -99,6 +125,11 @@ struct VideoReader::Impl {
   int pos = 0;
   // Capture
   cv::VideoCapture cap;
+  // FrameCounting::Container on an MP4/MOV: the sample table's count is used
+  // and the checks of the counting pass are made while reading instead.
+  bool checkWhileReading = false;
+  int headerCount = 0;
+  FrameSteps steps;
   // GIF
   std::unique_ptr<gif::GifDecoder> gifDec;
   cv::Mat bgraTmp;
@@ -121,7 +152,7 @@ struct VideoReader::Impl {
       throw inputError(path, "cannot open as a video (not a supported format, corrupt or truncated)");
   }
 
-  void open(bool countExactly) {
+  void open(bool countExactly, bool containerCountWhenExact = false) {
     std::error_code ec;
     if (!fs::exists(path, ec)) throw inputError(path, "file not found");
     if (fs::is_directory(path, ec)) {
@@ -154,45 +185,53 @@ struct VideoReader::Impl {
       info.frameCount = meta > 0 ? int(std::min(meta, 1e9)) : 0;
       return;
     }
+    const bool sampleTable = info.format == "mp4" || info.format == "mov" || info.format == "m4v";
+    if (containerCountWhenExact && sampleTable && meta >= 1 && meta <= 1e9) {
+      headerCount = int(std::llround(meta));
+      if (headerCount > limits.maxFrames)
+        throw inputError(path, "video has more than " + std::to_string(limits.maxFrames) +
+                                   " frames (the limit; --max-video-frames raises it)");
+      info.frameCount = headerCount;
+      checkWhileReading = true;
+      return;
+    }
     int n = 0;
-    // Frame intervals (ms), to notice a variable frame rate: the stages take
-    // frames as evenly spaced, so such a video plays at a changed speed.
-    double prevMs = -1, minStep = 1e300, maxStep = 0;
+    FrameSteps counted;
     try {
       while (cap.grab()) {
         if (++n > limits.maxFrames)
           throw inputError(path, "video has more than " + std::to_string(limits.maxFrames) +
                                      " frames (the limit; --max-video-frames raises it)");
-        double ms = cap.get(cv::CAP_PROP_POS_MSEC);
-        if (std::isfinite(ms) && prevMs >= 0 && ms > prevMs) {
-          minStep = std::min(minStep, ms - prevMs);
-          maxStep = std::max(maxStep, ms - prevMs);
-        }
-        if (std::isfinite(ms)) prevMs = ms;
+        counted.add(cap.get(cv::CAP_PROP_POS_MSEC));
       }
     } catch (const cv::Exception&) {
       // Count what could be decoded.
     }
-    if (maxStep > 0 && maxStep > 1.5 * minStep && maxStep - minStep > 5) {
-      char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    "variable frame rate (frames %.0f to %.0f ms apart); frames are used as evenly spaced at %.3g fps",
-                    minStep, maxStep, info.fps);
-      info.warning = buf;
-    }
+    info.warning = counted.warning(info.fps);
     if (n == 0) throw inputError(path, "video has no frames that can be decoded (empty, corrupt or truncated)");
     info.frameCount = n;
     if (meta > 0 && std::llround(meta) != n) {
       if (!info.warning.empty()) info.warning += "; ";
-      info.warning += "the header says " + std::to_string(std::llround(meta)) + " frames but " + std::to_string(n) +
-                     " can be decoded";
+      info.warning += countMismatch(std::llround(meta), n);
       // MP4/MOV sample tables give the exact count: far fewer decodable
       // frames means the file was cut off.
-      if ((info.format == "mp4" || info.format == "mov" || info.format == "m4v") && n < meta / 2)
-        throw inputError(path, "truncated or corrupt video (the header says " + std::to_string(std::llround(meta)) +
-                                   " frames but " + std::to_string(n) + " can be decoded)");
+      if (sampleTable && n < meta / 2)
+        throw inputError(path, "truncated or corrupt video (" + countMismatch(std::llround(meta), n) + ")");
     }
     openCapture();
+  }
+
+  /// FrameCounting::Container: a read that failed before the header's count
+  /// (decoded frames so far: pos). Far fewer frames than the sample table
+  /// lists is a cut-off file, as in the counting pass; otherwise the count is
+  /// lowered and said.
+  void endedEarly() {
+    if (pos == 0) throw inputError(path, "video has no frames that can be decoded (empty, corrupt or truncated)");
+    if (pos < headerCount / 2.0)
+      throw inputError(path, "truncated or corrupt video (" + countMismatch(headerCount, pos) + ")");
+    if (info.warning.find("the header says") == std::string::npos)
+      info.warning += (info.warning.empty() ? "" : "; ") + countMismatch(headerCount, pos);
+    info.frameCount = pos;
   }
 
   void openFolder() {
@@ -239,7 +278,18 @@ struct VideoReader::Impl {
         } catch (const cv::Exception& e) {
           throw inputError(path, "cannot decode frame " + std::to_string(pos));
         }
-        if (!ok || bgr.empty()) return false;
+        if (!ok || bgr.empty()) {
+          if (checkWhileReading) endedEarly();
+          return false;
+        }
+        if (checkWhileReading) {
+          steps.add(cap.get(cv::CAP_PROP_POS_MSEC));
+          // A whole pass read: the variable-frame-rate check of the counting pass.
+          if (pos + 1 == info.frameCount && info.warning.find("variable frame rate") == std::string::npos) {
+            std::string vfr = steps.warning(info.fps);
+            if (!vfr.empty()) info.warning = vfr + (info.warning.empty() ? "" : "; " + info.warning);
+          }
+        }
         if (bgr.type() != CV_8UC3) {
           if (bgr.channels() == 1) cv::cvtColor(bgr, bgr, cv::COLOR_GRAY2BGR);
           else if (bgr.channels() == 4) cv::cvtColor(bgr, bgr, cv::COLOR_BGRA2BGR);
@@ -271,15 +321,17 @@ struct VideoReader::Impl {
 
   void rewind() {
     pos = 0;
+    steps = FrameSteps{};
     if (kind == Kind::Capture) openCapture();
     if (kind == Kind::Gif) gifDec->rewind();
   }
 };
 
-VideoReader::VideoReader(const std::string& path, const VideoLimits& limits) : impl_(std::make_unique<Impl>()) {
+VideoReader::VideoReader(const std::string& path, const VideoLimits& limits, FrameCounting counting)
+    : impl_(std::make_unique<Impl>()) {
   impl_->path = path;
   impl_->limits = limits;
-  impl_->open(true);
+  impl_->open(true, counting == FrameCounting::Container);
 }
 VideoReader::~VideoReader() = default;
 const VideoInfo& VideoReader::info() const { return impl_->info; }

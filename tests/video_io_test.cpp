@@ -499,6 +499,61 @@ TEST(VideoIo, RefusesTruncatedMp4) {
   EXPECT_EQ(msg.rfind(cut + ": ", 0), 0u) << msg;
 }
 
+TEST(VideoIo, ContainerCountingChecksWhileReading) {
+  // FrameCounting::Container: no counting pass for MP4; the same count, and
+  // the pass's checks (cut-off file, variable frame rate) made while reading.
+  if (!haveFfmpeg()) GTEST_SKIP() << "ffmpeg not installed";
+  auto dir = freshTempDir();
+  std::string p = (dir / "clip.mp4").string();
+  writeClip(p, 64, 48);
+  {
+    VideoReader r(p, videoLimitDefaults(), FrameCounting::Container);
+    EXPECT_EQ(r.info().frameCount, kFrames);
+    cv::Mat f;
+    int n = 0;
+    while (r.read(f)) ++n;
+    EXPECT_EQ(n, kFrames);
+    EXPECT_EQ(r.info().warning, "");
+    r.rewind();
+    EXPECT_TRUE(r.read(f));
+  }
+  // Sample table at the front, most of the data cut off: refused while reading,
+  // with the counting pass's message.
+  const std::string fast = (dir / "front.mp4").string();
+  const std::string make40 = "'" + findProgram("ffmpeg") +
+                             "' -v error -f lavfi -i testsrc=s=96x96:r=10 -frames:v 40 -c:v libx264 -g 5 "
+                             "-pix_fmt yuv420p -movflags +faststart -y '" + fast + "'";
+  ASSERT_EQ(std::system(make40.c_str()), 0);
+  std::string bytes = readFile(fast);
+  const std::string cut = (dir / "cut.mp4").string();
+  writeFile(cut, bytes.substr(0, bytes.size() / 3));
+  std::string exact = errorOf([&] { VideoReader r(cut); });
+  std::string late = errorOf([&] {
+    VideoReader r(cut, videoLimitDefaults(), FrameCounting::Container);
+    cv::Mat f;
+    while (r.read(f)) {
+    }
+  });
+  EXPECT_NE(exact.find("truncated or corrupt video"), std::string::npos) << exact;
+  EXPECT_EQ(late, exact);
+  // Variable frame rate: said once a whole pass was read.
+  const std::string vfr = (dir / "vfr.mp4").string();
+  const std::string make = "'" + findProgram("ffmpeg") +
+                           "' -v error -f lavfi -i testsrc=s=96x96:r=10 -frames:v 8 "
+                           "-vf \"setpts='if(lt(N,4),N*0.1,0.4+(N-4)*0.4)/TB'\" -fps_mode passthrough -c:v libx264 "
+                           "-pix_fmt yuv420p -y '" + vfr + "'";
+  ASSERT_EQ(std::system(make.c_str()), 0);
+  VideoReader exactVfr(vfr);
+  VideoReader r(vfr, videoLimitDefaults(), FrameCounting::Container);
+  EXPECT_EQ(r.info().frameCount, 8);
+  EXPECT_EQ(r.info().warning, "");
+  cv::Mat f;
+  while (r.read(f)) {
+  }
+  EXPECT_EQ(r.info().warning, exactVfr.info().warning);
+  EXPECT_NE(r.info().warning.find("variable frame rate"), std::string::npos);
+}
+
 TEST(VideoIo, LimitsAreChecked) {
   auto dir = freshTempDir();
   std::string p = (dir / "clip.gif").string();

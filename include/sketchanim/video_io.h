@@ -53,9 +53,19 @@ constexpr double kFrameFolderFps = 24.0;
 /// cannot all be decoded therefore reports the decodable count (and
 /// info().warning says so); an MP4/MOV with fewer than half the frames its
 /// sample table lists is refused as truncated.
+/// FrameCounting::Container skips the counting pass for MP4/MOV/M4V, whose
+/// sample table lists the frames: frameCount is the table's count, and the
+/// pass's checks happen while reading instead — a read that fails before that
+/// count throws the same "truncated or corrupt video" error when fewer than
+/// half the frames decode (else lowers frameCount and says so in warning),
+/// and the variable-frame-rate warning appears once a whole pass was read.
+/// Other formats are counted as above.
+enum class FrameCounting { Exact, Container };
+
 class VideoReader {
  public:
-  explicit VideoReader(const std::string& path, const VideoLimits& limits = videoLimitDefaults());
+  explicit VideoReader(const std::string& path, const VideoLimits& limits = videoLimitDefaults(),
+                       FrameCounting counting = FrameCounting::Exact);
   ~VideoReader();
   VideoReader(const VideoReader&) = delete;
   VideoReader& operator=(const VideoReader&) = delete;
