@@ -2,6 +2,7 @@
 #include "sketchanim/segment.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -369,6 +370,15 @@ namespace {
 // there cannot change. The colour models are then learnt from the pixels
 // around the character, which is where they matter.
 void cutInside(const cv::Mat& bgr, cv::Mat& gc, cv::Mat& bgdModel, cv::Mat& fgdModel, int iterations, int mode) {
+  // GrabCut seeds its colour models' k-means from the thread's cv::theRNG(),
+  // whose state depends on everything that ran before on the thread: a fixed
+  // state makes the cut depend on its inputs only (the quality benchmark's
+  // frame IoU of one case moved from 0.885 to 0.637 with the history).
+  struct FixedRng {
+    std::uint64_t saved = cv::theRNG().state;
+    FixedRng() { cv::theRNG().state = 0x5eed5eedULL; }
+    ~FixedRng() { cv::theRNG().state = saved; }
+  } fixedRng;
   const int margin = 8;
   cv::Rect roi = cv::boundingRect(gc != cv::GC_BGD);
   roi = cv::Rect(roi.x - margin, roi.y - margin, roi.width + 2 * margin, roi.height + 2 * margin) &

@@ -271,7 +271,8 @@ TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
   old.edgeBand = 0;
   SegmentResult before = segmentFrame(frames[0], c.videoSkeleton, frames, old);
   EXPECT_EQ(before.method, "background");
-  EXPECT_LT(maskIoU(before.mask, c.frameMask), 0.85);
+  EXPECT_LT(maskIoU(before.mask, c.frameMask), maskIoU(r.mask, c.frameMask) - 0.05)
+      << "new " << maskIoU(r.mask, c.frameMask);
 }
 
 // Matting of the edge: a blurred disc (like a motion-blurred or defocused
