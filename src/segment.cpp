@@ -2,6 +2,7 @@
 #include "sketchanim/segment.h"
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
@@ -51,6 +52,26 @@ cv::Mat fillHoles(const cv::Mat& bin, Keep keep) {
     out(box).setTo(255, hole);
   }
   return out(cv::Rect(1, 1, bin.cols, bin.rows)).clone();
+}
+
+// Per-channel median of the BGR pixels of img under mask (both the same size).
+cv::Vec3f medianColour(const cv::Mat& img, const cv::Mat& mask) {
+  std::array<std::vector<uchar>, 3> v;
+  for (int y = 0; y < img.rows; ++y) {
+    const cv::Vec3b* ir = img.ptr<cv::Vec3b>(y);
+    const uchar* mr = mask.ptr<uchar>(y);
+    for (int x = 0; x < img.cols; ++x)
+      if (mr[x])
+        for (int c = 0; c < 3; ++c) v[static_cast<size_t>(c)].push_back(ir[x][c]);
+  }
+  cv::Vec3f out(0, 0, 0);
+  for (int c = 0; c < 3; ++c) {
+    auto& ch = v[static_cast<size_t>(c)];
+    if (ch.empty()) continue;
+    std::nth_element(ch.begin(), ch.begin() + static_cast<long>(ch.size() / 2), ch.end());
+    out[c] = ch[ch.size() / 2];
+  }
+  return out;
 }
 
 cv::Mat fillAllHoles(const cv::Mat& bin) {
@@ -347,7 +368,24 @@ SegmentResult segmentSketch(const cv::Mat& image, bool hasAlpha, const SketchSeg
     ring &= ~holeFull;
     double ringArea = cv::countNonZero(ring);
     double outside = cv::countNonZero(ring & (filled(grown) == 0));
-    return outside < opt.holeOutlineFraction * ringArea;
+    if (outside >= opt.holeOutlineFraction * ringArea) return false;
+    // Enclosed by thick parts: an opening shows the paper, a light fill
+    // (a grey pot, a pale shirt, wider than the paper estimate's disk) does
+    // not. Compare the hole's median colour with the paper outside the
+    // drawing around it.
+    if (opt.holePaperDarkness <= 0) return true;
+    const int reach = std::max(ringWidth, scaled(opt.holePaperScale, diag, 4));
+    cv::Rect around(box.x - reach, box.y - reach, box.width + 2 * reach, box.height + 2 * reach);
+    around &= cv::Rect(0, 0, closed.cols, closed.rows);
+    const cv::Mat paperAround = filled(around) == 0;
+    if (cv::countNonZero(paperAround) < 16) return true;
+    const cv::Vec3f holeColour = medianColour(denoised(box), hole);
+    const cv::Vec3f paperColour = medianColour(denoised(around), paperAround);
+    float dark = 0;
+    for (int c = 0; c < 3; ++c) dark = std::max(dark, 1.0f - holeColour[c] / std::max(paperColour[c], 1.0f));
+    const auto chroma = [](const cv::Vec3f& v) { return std::max({v[0], v[1], v[2]}) - std::min({v[0], v[1], v[2]}); };
+    const bool fill = dark > opt.holePaperDarkness || chroma(holeColour) - chroma(paperColour) > opt.chromaThreshold;
+    return !fill;
   });
   cv::Mat holes = withHoles & ~closed;
   cv::Mat nearHoles;

@@ -1439,7 +1439,10 @@ SynthCase makeSynthCase(const SynthOptions& opt) {
           o[3] = 255;
         }
       }
-    cv::threshold(l.alpha, c.sketchMask, 127, 255, cv::THRESH_BINARY);
+    // Every visible pixel, soft edges included: the convention of the
+    // sketch segmentation (the renderer keeps the alpha, so the mesh covers
+    // all of it) and of masks made from a sketch's alpha.
+    cv::threshold(l.alpha, c.sketchMask, 0, 255, cv::THRESH_BINARY);
     Eigen::MatrixX2d J(sk.rig.count(), 2);
     for (int j = 0; j < sk.rig.count(); ++j) J.row(j) = ps.joints[j].transpose();
     c.sketchSkeleton = toSkeleton(sk.rig, J, sw, sh);

@@ -120,6 +120,42 @@ TEST(SegmentSketch, RealOpeningBetweenThickPartsStaysOpen) {
   EXPECT_GE(maskIoU(r.mask, truth), 0.97);
 }
 
+TEST(SegmentSketch, LightFillEnclosedByThickPartsIsFilled) {
+  // A pot: a thick dark rim around a wide light-grey fill with darker
+  // stripes. The fill is wider than the paper estimate's disk, so it passes
+  // for paper pixel by pixel; as a hole it is enclosed by thick parts (like
+  // an opening) but is not the paper's colour, so it is filled. The same
+  // shape with the paper showing through stays open, under uneven light.
+  for (bool paperInside : {false, true}) {
+    cv::Mat img = paper(360, 320, 3);
+    cv::Mat truth = cv::Mat::zeros(img.size(), CV_8UC1);
+    const cv::Rect outer(50, 40, 260, 240), inner(80, 70, 200, 180);
+    cv::Mat under = img(inner).clone();
+    cv::rectangle(img, outer, cv::Scalar(60, 50, 50), cv::FILLED);
+    cv::rectangle(truth, outer, cv::Scalar(255), cv::FILLED);
+    if (paperInside) {
+      under.copyTo(img(inner));
+      truth(inner).setTo(0);
+    } else {
+      cv::Mat fill = img(inner);  // drawing into the view clips to it
+      fill.setTo(cv::Scalar(150, 150, 150));
+      for (int k = -200; k < 200; k += 14)
+        cv::line(fill, {k, 0}, {k + 180, inner.height}, cv::Scalar(128, 128, 128), 2);
+    }
+    SegmentResult r = segmentSketch(img, false);
+    ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
+    EXPECT_EQ(r.mask.at<uchar>(160, 180), paperInside ? 0 : 255) << "paper inside: " << paperInside;
+    // Measured 0.998 filled, 0.962 open (the closing rounds the opening's corners).
+    EXPECT_GE(maskIoU(r.mask, truth), paperInside ? 0.95 : 0.98) << "paper inside: " << paperInside;
+    // Without the colour test the fill is taken for an opening.
+    SketchSegmentOptions off;
+    off.holePaperDarkness = 0;
+    if (!paperInside) {
+      EXPECT_EQ(segmentSketch(img, false, off).mask.at<uchar>(160, 180), 0);
+    }
+  }
+}
+
 TEST(SegmentSketch, AlphaChannelIsUsed) {
   cv::Mat img(200, 240, CV_8UC4, cv::Scalar(255, 255, 255, 0));
   cv::Mat truth = cv::Mat::zeros(200, 240, CV_8UC1);

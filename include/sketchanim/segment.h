@@ -65,6 +65,14 @@ struct SketchSegmentOptions {
   double keepHoleFraction = 0.004;
   double holeRingScale = 0.025;
   double holeOutlineFraction = 0.2;
+  /// A hole enclosed by thick parts is still filled when it is not the
+  /// paper: its median colour is darker than the median paper outside the
+  /// drawing within holePaperScale * D of it by more than holePaperDarkness
+  /// (1 - I/B in any channel), or has chromaThreshold more chroma (a light
+  /// grey or pastel fill wider than the paper estimate's disk). 0 turns the
+  /// test off.
+  double holePaperDarkness = 0.16;
+  double holePaperScale = 0.08;
   /// Component rule: the largest component is the character. Another component
   /// is kept when its area is at least partMinFraction of the largest and its
   /// distance to the kept mask is at most partMaxDistance * D (a ball held in
