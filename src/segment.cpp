@@ -591,6 +591,10 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
   gc.colRange(0, std::min(bw, W)).setTo(cv::GC_BGD);
   gc.colRange(std::max(0, W - bw), W).setTo(cv::GC_BGD);
   gc.setTo(cv::GC_FGD, bones);
+  // A bone drawn across the background (a straight bone along a curved
+  // tail, a careless stroke) is no proof of foreground there: where the
+  // background model matches, its pixels are only probable foreground.
+  if (!diff.empty()) gc.setTo(cv::GC_PR_FGD, bones & (diff < threshold * opt.boneBackgroundFraction));
 
   cv::Mat bgdModel, fgdModel;
   cv::setRNGSeed(12345);

@@ -260,6 +260,33 @@ TEST(SegmentFrame, FlatBackgroundIsModelledDirectly) {
   EXPECT_GE(maskIoU(r.mask, mask), 0.97);
 }
 
+TEST(SegmentFrame, BoneAcrossTheBackgroundIsNotForcedIn) {
+  // A bent arm drawn with one straight bone from the shoulder to the hand:
+  // the bone crosses the flat background inside the bend. Those pixels are
+  // background; with the old rule (every bone pixel sure foreground) they
+  // were kept.
+  cv::Mat img(300, 320, CV_8UC3, cv::Scalar(250, 250, 250)), mask = cv::Mat::zeros(300, 320, CV_8UC1);
+  drawFigure(img, mask, 0);
+  const cv::Scalar shirt(200, 60, 40);
+  for (auto [a, b] : {std::pair{cv::Point(185, 120), cv::Point(250, 110)}, std::pair{cv::Point(250, 110), cv::Point(290, 60)}}) {
+    cv::line(img, a, b, shirt, 12);
+    cv::line(mask, a, b, cv::Scalar(255), 12);
+  }
+  Skeleton s = figureSkeleton(0);
+  s.joints(4, 0) = 290;  // the right hand at the end of the bent arm
+  s.joints(4, 1) = 60;
+  const cv::Point inBend(228, 95);  // on the bone, off the arm
+  ASSERT_EQ(mask.at<uchar>(inBend), 0);
+  SegmentResult r = segmentFrame(img, s);
+  ASSERT_EQ(r.status, SegmentStatus::Ok);
+  EXPECT_EQ(r.method, "background");
+  EXPECT_EQ(r.mask.at<uchar>(inBend), 0);
+  EXPECT_GE(maskIoU(r.mask, mask), 0.96);
+  FrameSegmentOptions old;
+  old.boneBackgroundFraction = 0;
+  EXPECT_EQ(segmentFrame(img, s, {}, old).mask.at<uchar>(inBend), 255);
+}
+
 TEST(SegmentFrame, StillCameraMedianBackground) {
   const cv::Mat bg = clutter(480, 300, 5);
   std::vector<cv::Mat> frames;

@@ -96,6 +96,10 @@ struct FrameSegmentOptions {
   /// Bones are drawn as sure foreground with this thickness, a fraction of the
   /// skeleton's bounding-box diagonal (at least 3 px).
   double boneThickness = 0.03;
+  /// With a background model (flat or median), bone pixels nearer to it than
+  /// boneBackgroundFraction * its threshold are probable foreground only (a
+  /// bone drawn across the background). 0 keeps every bone pixel sure.
+  double boneBackgroundFraction = 0.35;
   /// Probable foreground: within fgMargin * (skeleton box diagonal) of a
   /// bone; elsewhere probable background; a border band of borderWidth px is
   /// sure background. With a background model, pixels like the background
