@@ -80,11 +80,44 @@ void writeMatrixText(const std::string& path, const Eigen::MatrixXd& m) {
   writeTextFileAtomic(path, text);
 }
 
-void writeDebug(const std::string& dir, const PipelineInput& input, const PipelineResult& r,
-                const std::vector<cv::Mat>& sheetFrames, const std::string& videoPath, Context& ctx) {
+}  // namespace
+
+void makeDebugFolder(const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (!fs::is_directory(dir)) throw inputError(dir, "cannot create the debug folder");
+}
+
+void writeTrackedVideo(const std::string& videoPath, const Tracks& tracks, const Eigen::MatrixX2i& bones,
+                       const std::string& dir, Context& ctx) {
+  auto p = [&](const std::string& name) { return (fs::path(dir) / name).string(); };
+  VideoReader reader(videoPath);
+  VideoWriteOptions wo;
+  wo.fps = tracks.fps;
+  wo.transparent = false;
+  VideoWriter writer(p("tracked.mp4"), reader.info().width, reader.info().height, wo);
+  cv::Mat frame;
+  int f = 0;
+  std::vector<cv::Mat> sample;
+  while (reader.read(frame) && f < tracks.frameCount()) {
+    cv::Mat drawn = drawSkeleton(frame, tracks.positions[f], bones, tracks.visible[f]);
+    if (f % std::max(1, tracks.frameCount() / 8) == 0 && sample.size() < 8) sample.push_back(drawn);
+    cv::Mat bgra;
+    cv::cvtColor(drawn, bgra, cv::COLOR_BGR2BGRA);
+    writer.write(bgra);
+    ++f;
+    ctx.progress("debug video", f / double(tracks.frameCount()));
+  }
+  writer.close();
+  ctx.endProgress();
+  writePng(p("tracked_sheet.png"), contactSheet(sample, 4, 240));
+}
+
+namespace {
+
+void writeDebug(const std::string& dir, const PipelineInput& input, const PipelineResult& r,
+                const std::vector<cv::Mat>& sheetFrames, const std::string& videoPath, Context& ctx) {
+  makeDebugFolder(dir);
   auto p = [&](const std::string& name) { return (fs::path(dir) / name).string(); };
   writePng(p("sketch_mask.png"), r.sketchMask);
   writePng(p("frame_mask.png"), r.frameMask);
@@ -122,28 +155,7 @@ void writeDebug(const std::string& dir, const PipelineInput& input, const Pipeli
   for (std::size_t i = 0; i < sheetFrames.size(); ++i) labels.push_back("");
   writePng(p("contact_sheet.png"), contactSheet(sheetFrames, 4, 240, labels));
 
-  // The tracked skeleton over the video, as a video.
-  if (!videoPath.empty()) {
-    VideoReader reader(videoPath);
-    VideoWriteOptions wo;
-    wo.fps = r.tracks.fps;
-    wo.transparent = false;
-    VideoWriter writer(p("tracked.mp4"), reader.info().width, reader.info().height, wo);
-    cv::Mat frame;
-    int f = 0;
-    std::vector<cv::Mat> sample;
-    while (reader.read(frame) && f < r.tracks.frameCount()) {
-      cv::Mat drawn = drawSkeleton(frame, r.tracks.positions[f], input.videoSkeleton.bones, r.tracks.visible[f]);
-      if (f % std::max(1, r.tracks.frameCount() / 8) == 0 && sample.size() < 8) sample.push_back(drawn);
-      cv::Mat bgra;
-      cv::cvtColor(drawn, bgra, cv::COLOR_BGR2BGRA);
-      writer.write(bgra);
-      ++f;
-      ctx.progress("debug video", f / double(r.tracks.frameCount()));
-    }
-    writer.close();
-    writePng(p("tracked_sheet.png"), contactSheet(sample, 4, 240));
-  }
+  if (!videoPath.empty()) writeTrackedVideo(videoPath, r.tracks, input.videoSkeleton.bones, dir, ctx);
 }
 
 double round4(double v) { return std::round(v * 1e4) / 1e4; }

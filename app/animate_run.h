@@ -30,6 +30,14 @@ struct AnimateFiles {
 PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, PipelineOptions options,
                             const AnimateFiles& files, Context& ctx);
 
+/// Creates a --debug folder (and its parents); an input error when it cannot.
+void makeDebugFolder(const std::string& dir);
+
+/// Writes dir/tracked.mp4 (the tracked skeleton drawn over every frame of the
+/// video; hidden joints drawn as hollow squares) and dir/tracked_sheet.png (8 of them).
+void writeTrackedVideo(const std::string& videoPath, const Tracks& tracks, const Eigen::MatrixX2i& bones,
+                       const std::string& dir, Context& ctx);
+
 /// A FrameSource over a VideoReader.
 class ReaderSource : public FrameSource {
  public:

@@ -1,9 +1,11 @@
 // sketchanim track --video V --skeleton K.json --out TRACKS.json [--tracker fast|best] [--mask M]
+//                  [--debug DIR]
 // Stage 6: tracks the video skeleton through the video (streamed, one frame in
 // memory at a time) and writes the tracks JSON atomically.
 #include <memory>
 #include <string>
 
+#include "animate_run.h"
 #include "command.h"
 #include "sketchanim/error.h"
 #include "sketchanim/fs_util.h"
@@ -17,13 +19,14 @@ namespace sketchanim::app {
 namespace {
 
 struct TrackArgs {
-  std::string video, skeleton, out, tracker = "best", mask;
+  std::string video, skeleton, out, tracker = "best", mask, debug;
 };
 
 int runTrack(const TrackArgs& a, Context& ctx) {
   std::vector<std::string> inputs = {a.video, a.skeleton};
   if (!a.mask.empty()) inputs.push_back(a.mask);
   checkOutputPath(a.out, inputs);
+  if (!a.debug.empty()) makeDebugFolder(a.debug);
   TrackOptions options;
   options.mode = trackerModeFromString(a.tracker);
 
@@ -65,6 +68,10 @@ int runTrack(const TrackArgs& a, Context& ctx) {
   ctx.progress("track", 1.0);
   ctx.endProgress();
   writeTracks(a.out, tracks);
+  if (!a.debug.empty()) {
+    writeTrackedVideo(a.video, tracks, skel.bones, a.debug, ctx);
+    ctx.info("debug: " + a.debug + "/tracked.mp4 (the tracked skeleton over the video; hidden joints as hollow squares)");
+  }
   ctx.info("tracked " + std::to_string(skel.jointCount()) + " joints over " + std::to_string(tracks.frameCount()) +
            " frames (" + trackerModeName(options.mode) + "), " + std::to_string(hiddenFrames) +
            " hidden joint-frames -> " + a.out);
@@ -82,6 +89,8 @@ Registrar reg("track", "Track the video skeleton through the video (positions + 
                                "best (default, most accurate) or fast (faster than real time)")
                     ->check(CLI::IsMember({"fast", "best"}));
                 sub.add_option("--mask", a->mask, "Character mask on frame 0 (PNG, 255 inside)");
+                sub.add_option("--debug", a->debug,
+                               "Write tracked.mp4 (the skeleton drawn over the video) and tracked_sheet.png here");
                 return [a, &ctx] { return runTrack(*a, ctx); };
               });
 

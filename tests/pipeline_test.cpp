@@ -11,6 +11,8 @@
 
 #include "sketchanim/image_io.h"
 #include "sketchanim/synth.h"
+#include "sketchanim/tracks.h"
+#include "sketchanim/video_io.h"
 #include "test_util.h"
 
 using namespace sketchanim;
@@ -141,6 +143,27 @@ TEST(Pipeline, AFailingSinkStopsTheRunCleanly) {
                        }),
                std::runtime_error);
   EXPECT_EQ(seen, 3);
+}
+
+TEST(Pipeline, TrackCommandWritesTheTrackedSkeletonVideo) {
+  auto dir = sketchanim::testing::freshTempDir();
+  SynthCase c = smallCase();
+  writeSkeleton((dir / "k.json").string(), c.videoSkeleton);
+  fs::create_directories(dir / "video");
+  std::vector<cv::Mat> frames = framesOf(c);
+  for (int f = 0; f < c.frames; ++f) writePng((dir / "video" / ("f" + std::to_string(f) + ".png")).string(), frames[f]);
+  auto r = sketchanim::testing::runCli({"track", "--video", (dir / "video").string(), "--skeleton",
+                                        (dir / "k.json").string(), "--out", (dir / "t.json").string(), "--tracker",
+                                        "fast", "--debug", (dir / "debug" / "sub").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(readTracks((dir / "t.json").string()).frameCount(), c.frames);
+  ASSERT_TRUE(fs::exists(dir / "debug" / "sub" / "tracked.mp4"));
+  EXPECT_TRUE(fs::exists(dir / "debug" / "sub" / "tracked_sheet.png"));
+  VideoReader video((dir / "debug" / "sub" / "tracked.mp4").string());
+  EXPECT_EQ(video.info().width, c.width);
+  int n = 0;
+  for (cv::Mat f; video.read(f);) ++n;
+  EXPECT_EQ(n, c.frames);
 }
 
 TEST(Pipeline, AnimateCommandWritesOutputsReportAndDebug) {
