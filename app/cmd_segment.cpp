@@ -1,17 +1,22 @@
 // sketchanim segment --image I --out MASK.png [--kind sketch|frame]
-//                    [--skeleton K.json] [--video V]
+//                    [--skeleton K.json] [--video V] [--debug DIR]
 // Writes a mask (255 inside, 0 outside) of the sketch's drawing, or of the
 // character on a video frame (seeded by the skeleton drawn on it).
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "animate_run.h"
 #include "command.h"
+#include "sketchanim/contour.h"
 #include "sketchanim/error.h"
 #include "sketchanim/fs_util.h"
 #include "sketchanim/image_io.h"
+#include "sketchanim/mesh.h"
+#include "sketchanim/overlay.h"
 #include "sketchanim/segment.h"
 #include "sketchanim/skeleton.h"
 #include "sketchanim/video_io.h"
@@ -22,7 +27,7 @@ namespace {
 constexpr int kMinSide = 16;  // as animate: smaller images have no room for a shape
 
 struct SegmentArgs {
-  std::string image, out, kind = "sketch", skeleton, video;
+  std::string image, out, kind = "sketch", skeleton, video, debug;
   int samples = 15;
 };
 
@@ -39,6 +44,26 @@ std::vector<cv::Mat> sampleVideo(const std::string& path, int count) {
   return out;
 }
 
+// --debug: the mask over the image with the boundary polygon's points and,
+// for a sketch with a skeleton, the mesh animate would build on it.
+void writeSegmentDebug(const SegmentArgs& a, const LoadedImage& img, const cv::Mat& mask, const Skeleton& sk,
+                       Context& ctx) {
+  auto p = [&](const std::string& name) { return (std::filesystem::path(a.debug) / name).string(); };
+  const Eigen::MatrixX2d boundary = boundaryPolygon(mask);
+  writePng(p("mask_overlay.png"), drawMaskOverlay(img.bgra, mask, boundary));
+  std::string wrote = "mask_overlay.png";
+  if (a.kind == "sketch" && sk.jointCount() > 0) {
+    MeshResult m = buildMesh(boundary, sk);
+    if (m.status != MeshResult::Status::Error) {
+      writePng(p("mesh.png"), drawSkeleton(drawMesh(img.bgra, m.mesh.V, m.mesh.F), sk.joints, sk.bones));
+      wrote += ", mesh.png";
+    } else {
+      ctx.warn(a.skeleton + ": no mesh for the debug picture: " + m.message);
+    }
+  }
+  ctx.info("debug: " + wrote + " in " + a.debug + " (" + std::to_string(boundary.rows()) + " boundary points)");
+}
+
 int runSegment(const SegmentArgs& a, Context& ctx) {
   if (a.kind == "frame" && a.skeleton.empty()) {
     std::fprintf(stderr, "error: --kind frame needs --skeleton K.json (the skeleton drawn on the frame)\n");
@@ -48,6 +73,7 @@ int runSegment(const SegmentArgs& a, Context& ctx) {
   if (!a.skeleton.empty()) inputs.push_back(a.skeleton);
   if (!a.video.empty()) inputs.push_back(a.video);
   checkOutputPath(a.out, inputs);
+  if (!a.debug.empty()) makeDebugFolder(a.debug);
 
   LoadedImage img = loadImage(a.image);
   if (img.bgra.cols < kMinSide || img.bgra.rows < kMinSide)
@@ -55,10 +81,13 @@ int runSegment(const SegmentArgs& a, Context& ctx) {
                                   std::to_string(img.bgra.rows) + ", need at least " + std::to_string(kMinSide) +
                                   "x" + std::to_string(kMinSide) + ")");
   SegmentResult res;
-  if (a.kind == "frame") {
-    Skeleton sk = readSkeleton(a.skeleton);
+  Skeleton sk;
+  if (!a.skeleton.empty()) {
+    sk = readSkeleton(a.skeleton);
     if (std::string p = jointOutsideImage(sk, img.bgra.cols, img.bgra.rows); !p.empty())
       throw inputError(a.skeleton, p + " of " + a.image);
+  }
+  if (a.kind == "frame") {
     std::vector<cv::Mat> samples;
     if (!a.video.empty()) {
       samples = sampleVideo(a.video, a.samples);
@@ -75,6 +104,7 @@ int runSegment(const SegmentArgs& a, Context& ctx) {
   if (res.status != SegmentStatus::Ok) throw inputError(a.image, res.message);
   for (const auto& w : res.warnings) ctx.warn(a.image + ": " + w);
   writePng(a.out, res.mask);
+  if (!a.debug.empty()) writeSegmentDebug(a, img, res.mask, sk, ctx);
   ctx.info("segment: " + a.out + " (" + res.method + ", " + std::to_string(cv::countNonZero(res.mask)) +
            " pixels inside)");
   return 0;
@@ -88,9 +118,14 @@ Registrar reg("segment", "Mask of a sketch's drawing, or of the character on a v
                 sub.add_option("--kind", a->kind, "sketch (paper or alpha) or frame (video frame + skeleton)")
                     ->check(CLI::IsMember({"sketch", "frame"}))
                     ->capture_default_str();
-                sub.add_option("--skeleton", a->skeleton, "skeleton drawn on the frame (needed for --kind frame)");
+                sub.add_option("--skeleton", a->skeleton,
+                               "skeleton drawn on the frame (needed for --kind frame); for a sketch, only for "
+                               "--debug's mesh picture");
                 sub.add_option("--video", a->video,
                                "the video the frame comes from: its median frame models a still background");
+                sub.add_option("--debug", a->debug,
+                               "write mask_overlay.png (mask over the image, boundary points) and, for a sketch "
+                               "with --skeleton, mesh.png (the mesh wireframe) to this folder");
                 sub.add_option("--samples", a->samples, "frames sampled from --video for the median")
                     ->check(CLI::Range(3, 200))
                     ->capture_default_str();

@@ -63,6 +63,23 @@ cv::Mat drawPolygon(const cv::Mat& image, const Eigen::MatrixX2d& polygon, const
   return out;
 }
 
+cv::Mat drawMaskOverlay(const cv::Mat& image, const cv::Mat& mask, const Eigen::MatrixX2d& boundary) {
+  cv::Mat out = toBgr(image);
+  for (int y = 0; y < out.rows; ++y) {
+    cv::Vec3b* o = out.ptr<cv::Vec3b>(y);
+    const uchar* m = mask.ptr<uchar>(y);
+    for (int x = 0; x < out.cols; ++x)
+      if (!m[x]) o[x] = cv::Vec3b(static_cast<uchar>((o[x][0] + 210) / 2), static_cast<uchar>((o[x][1] + 140) / 2),
+                                  static_cast<uchar>((o[x][2] + 110) / 2));
+  }
+  std::vector<std::vector<cv::Point>> edges;
+  cv::findContours(mask.clone(), edges, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+  cv::drawContours(out, edges, -1, cv::Scalar(0, 0, 220), 1, cv::LINE_8);
+  const int r = (lineWidth(out) + 1) << kShift;
+  for (int i = 0; i < boundary.rows(); ++i) cv::circle(out, fix(pt(boundary, i)), r, cv::Scalar(0, 140, 0), -1, cv::LINE_AA, kShift);
+  return out;
+}
+
 cv::Mat drawMesh(const cv::Mat& image, const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const cv::Scalar& colour) {
   cv::Mat out = toBgr(image);
   for (int f = 0; f < F.rows(); ++f)

@@ -419,5 +419,29 @@ TEST(SegmentCli, FrameWithSkeleton) {
   EXPECT_NE(outside.err.find("far.json"), std::string::npos) << outside.err;
 }
 
+TEST(SegmentCli, DebugPicturesOfMaskBoundaryAndMesh) {
+  auto dir = freshTempDir();
+  cv::Mat img(300, 320, CV_8UC3, cv::Scalar(250, 250, 250)), mask = cv::Mat::zeros(300, 320, CV_8UC1);
+  drawFigure(img, mask, 0);
+  const std::string image = (dir / "sketch.png").string(), skel = (dir / "k.json").string();
+  ASSERT_TRUE(cv::imwrite(image, img));
+  testing::writeFile(skel, skeletonToJson(figureSkeleton(0)));
+  auto r = runCli({"segment", "--image", image, "--out", (dir / "m.png").string(), "--skeleton", skel, "--debug",
+                   (dir / "debug").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  cv::Mat overlay = cv::imread((dir / "debug" / "mask_overlay.png").string());
+  ASSERT_EQ(overlay.size(), img.size());
+  // Outside the mask the picture is tinted; inside it is the image.
+  EXPECT_NE(overlay.at<cv::Vec3b>(10, 10), img.at<cv::Vec3b>(10, 10));
+  EXPECT_EQ(overlay.at<cv::Vec3b>(150, 160), img.at<cv::Vec3b>(150, 160));
+  EXPECT_EQ(cv::imread((dir / "debug" / "mesh.png").string()).size(), img.size());
+  // Without a skeleton there is no mesh picture.
+  auto plain = runCli({"segment", "--image", image, "--out", (dir / "m2.png").string(), "--debug",
+                       (dir / "debug2").string()});
+  ASSERT_EQ(plain.exitCode, 0) << plain.err;
+  EXPECT_TRUE(std::filesystem::exists(dir / "debug2" / "mask_overlay.png"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "debug2" / "mesh.png"));
+}
+
 }  // namespace
 }  // namespace sketchanim

@@ -22,6 +22,11 @@ cv::Mat drawSkeleton(const cv::Mat& image, const Eigen::MatrixX2d& joints, const
 cv::Mat drawPolygon(const cv::Mat& image, const Eigen::MatrixX2d& polygon, const cv::Scalar& colour,
                     int thickness = 1);
 
+/// The mask over an image (copy): outside the mask the image is mixed half
+/// and half with a grey blue, the mask's edge is drawn in red, and when
+/// `boundary` is given its points are drawn as dots on it.
+cv::Mat drawMaskOverlay(const cv::Mat& image, const cv::Mat& mask, const Eigen::MatrixX2d& boundary = {});
+
 /// The triangle mesh's edges over an image (copy).
 cv::Mat drawMesh(const cv::Mat& image, const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F,
                  const cv::Scalar& colour = cv::Scalar(200, 80, 0));
