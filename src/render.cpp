@@ -30,6 +30,7 @@ RenderTexture prepareTexture(const cv::Mat& bgra) {
   t.bgraPremultiplied.resize(w * h * 4);
   t.alpha.resize(w * h);
   t.transparentCount.assign((w + 1) * (h + 1), 0);
+  t.transparentBits.assign((w * h + 63) / 64, 0);
   uint16_t* out = t.bgraPremultiplied.data();
   const int ch = bgra.channels();
   for (size_t y = 0; y < h; ++y) {
@@ -44,6 +45,7 @@ RenderTexture prepareTexture(const cv::Mat& bgra) {
       for (int c = 0; c < 3; ++c) out[c] = static_cast<uint16_t>((p[c] * a * 257 + 127) / 255);
       out[3] = static_cast<uint16_t>(a * 257);
       t.alpha[y * w + x] = static_cast<uint8_t>(a);
+      if (a == 0) t.transparentBits[(y * w + x) >> 6] |= uint64_t{1} << ((y * w + x) & 63);
       rowCount += a == 0 ? 1 : 0;
       sat[x + 1] = above[x + 1] + rowCount;
     }
@@ -123,12 +125,12 @@ inline int64_t roundHalfAway(double x) {
 }
 
 /// f(p) = a*x + b*y + c through (p_i, f_i).
-void affine(const double px[3], const double py[3], const double f[3], double area2, double& a, double& b,
+void affine(const double px[3], const double py[3], const double f[3], double invArea2, double& a, double& b,
             double& c) {
   const double d1x = px[1] - px[0], d1y = py[1] - py[0], d2x = px[2] - px[0], d2y = py[2] - py[0];
   const double df1 = f[1] - f[0], df2 = f[2] - f[0];
-  a = (df1 * d2y - df2 * d1y) / area2;
-  b = (-df1 * d2x + df2 * d1x) / area2;
+  a = (df1 * d2y - df2 * d1y) * invArea2;
+  b = (-df1 * d2x + df2 * d1x) * invArea2;
   c = f[0] - a * px[0] - b * py[0];
 }
 
@@ -281,16 +283,21 @@ void faceClasses(const Eigen::MatrixX3i& F, const Eigen::MatrixX2d& UV, const Re
 /// Triangles in sample space, fixed point, positively oriented, with their
 /// attribute planes (uv/texture null: coverage only), clipped to the image's
 /// sample rows; those that cover no sample row or (with a texture) only
-/// discarded texels are left out. Appends to tris (cleared first).
+/// discarded texels are left out. Replaces tris' contents.
 void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const Eigen::MatrixX2d* uvPtr,
                     const RenderTexture* tex, const uint8_t* faceClass, const Eigen::VectorXd& z,
                     const RenderOptions& opt, std::vector<Tri>& tris) {
   const int s = opt.samples;
   const int64_t ws = static_cast<int64_t>(opt.width) * s, hs = static_cast<int64_t>(opt.height) * s;
-  tris.clear();
-  tris.reserve(static_cast<size_t>(F.rows()));
   const AlphaMode amode = tex ? alphaMode(opt.alphaCutoff) : AlphaMode::None;
-  if (amode == AlphaMode::All) return;
+  if (amode == AlphaMode::All) {
+    tris.clear();
+    return;
+  }
+  // Built in place in entries kept from the last call (every field is set,
+  // so they need no zeroing), cut to the kept triangles at the end.
+  if (tris.size() < static_cast<size_t>(F.rows())) tris.resize(static_cast<size_t>(F.rows()));
+  size_t kept = 0;
   const int sShift = s == 1 ? 0 : (s == 2 ? 1 : (s == 4 ? 2 : (s == 8 ? 3 : -1)));  // s = 2^sShift
   const Eigen::Matrix<double, 2, 3>& M = opt.view;
   // Every vertex to fixed-point sample coordinates once (X, Y; kBad: out of range).
@@ -322,7 +329,7 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
       std::swap(vi[1], vi[2]);
       area2 = -area2;
     }
-    Tri& t = tris.emplace_back();  // built in place; dropped again when it covers nothing
+    Tri& t = tris[kept];  // kept (++kept) unless it covers nothing
     const int64_t minY = std::min({Y[0], Y[1], Y[2]}), maxY = std::max({Y[0], Y[1], Y[2]});
     const int64_t minX = std::min({X[0], X[1], X[2]}), maxX = std::max({X[0], X[1], X[2]});
     t.j0 = std::max<int64_t>(ceilDiv(minY - kSub / 2, kSub), 0);
@@ -330,7 +337,6 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
     t.i0 = std::max<int64_t>(ceilDiv(minX - kSub / 2, kSub), 0);
     t.i1 = std::min<int64_t>(floorDiv(maxX - kSub / 2, kSub), ws - 1);
     if (t.j0 > t.j1 || t.i0 > t.i1) {  // no sample centre in reach
-      tris.pop_back();
       continue;
     }
     if (sShift >= 0) {
@@ -380,14 +386,13 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
     t.alphaTest = amode == AlphaMode::PerSample;
     if (amode == AlphaMode::Table) {
       if (faceClass[f] == 2) {  // every sample would be discarded
-        tris.pop_back();
         continue;
       }
       t.alphaTest = faceClass[f] == 1;
     }
     const double px[3] = {X[0] / double(kSub), X[1] / double(kSub), X[2] / double(kSub)};
     const double py[3] = {Y[0] / double(kSub), Y[1] / double(kSub), Y[2] / double(kSub)};
-    const double a2 = static_cast<double>(area2) / double(kSub * kSub);
+    const double a2 = double(kSub * kSub) / static_cast<double>(area2);  // 1 / area2 in samples^2
     if (uvPtr) {
       const Eigen::MatrixX2d& UV = *uvPtr;
       const double fu[3] = {UV(vi[0], 0), UV(vi[1], 0), UV(vi[2], 0)};
@@ -406,7 +411,9 @@ void setupTriangles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const 
       const double fz[3] = {z(vi[0]), z(vi[1]), z(vi[2])};
       affine(px, py, fz, a2, t.za, t.zb, t.zc);
     }
+    ++kept;
   }
+  tris.resize(kept);
 }
 
 /// Calls span(j, lo, hi) for every sample row j in [ja, jb] (inside the
@@ -556,6 +563,7 @@ struct TileJob {
   F4 bgColor;  // premultiplied, 0..65535 scale
   uint8_t emptyPx[4];
   int thr;  // discard alpha <= thr (alphaTest triangles)
+  const uint64_t* transparentBits;  // when not null (thr == 0): the test reads these bits
   double tw1, th1;
 
   static constexpr float kInvFull = 1.0f / 65535.0f;
@@ -643,7 +651,8 @@ struct TileJob {
           // The nearest texel's alpha: transparent texels hide nothing.
           const int tx = nearestTexel(t.ua * xl[l] + t.ub * yl[l] + t.uc, tw1);
           const int ty = nearestTexel(t.va * xl[l] + t.vb * yl[l] + t.vc, th1);
-          if (alphaPlane[static_cast<size_t>(ty) * texW + tx] <= thr) ml[l] = 0;
+          const size_t texel = static_cast<size_t>(ty) * texW + tx;
+          if (transparentBits ? (transparentBits[texel >> 6] >> (texel & 63)) & 1 : alphaPlane[texel] <= thr) ml[l] = 0;
         }
         std::memcpy(&m, ml, sizeof ml);
       }
@@ -709,7 +718,14 @@ struct TileJob {
     }
     int64_t* K1 = keys;              // front layer
     int64_t* K2 = keys + lay.slots;  // the layer behind
-    std::fill_n(keys, 2 * lay.slots, kEmpty);
+    // The layers hold kEmpty on entry (the buffer starts so, and pass 2 puts
+    // back kEmpty wherever pass 1 wrote); per tile row, the pixel columns
+    // pass 1 wrote (tile-relative): pass 2 looks only there.
+    int rowLo[64], rowHi[64];  // lay.th <= TileLayout::kTileSlots / 32 = 64
+    for (int r = 0; r < lay.th; ++r) {
+      rowLo[r] = lay.tw;
+      rowHi[r] = -1;
+    }
 
     // Pass 1: coverage, transparency discard and the two depth layers.
     for (int n = 0; n < nList; ++n) {
@@ -766,7 +782,10 @@ struct TileJob {
         const double ulo = std::max(uFirst, std::floor((lo - unitOrigin) * invSG));
         const double uhi = std::min(uLast, std::floor((hi - unitOrigin) * invSG));
         if (!(ulo <= uhi)) continue;
-        rasterRow<S>(t, low, tx0, ty0, py, static_cast<int>(ulo), static_cast<int>(uhi), K1, K2, laneE, laneX, laneY);
+        const int ua = static_cast<int>(ulo), ub = static_cast<int>(uhi);
+        rowLo[py - ty0] = std::min(rowLo[py - ty0], ua * gpx);
+        rowHi[py - ty0] = std::max(rowHi[py - ty0], ub * gpx + gpx - 1);
+        rasterRow<S>(t, low, tx0, ty0, py, ua, ub, K1, K2, laneE, laneX, laneY);
       }
     }
 
@@ -794,9 +813,16 @@ struct TileJob {
       const uint8_t* bgrow = useBgImage ? opt.backgroundImage.ptr<uint8_t>(y) : nullptr;
       const double cy = (y + 0.5) * s;
       const size_t rowSlot = static_cast<size_t>(y - ty0) * lay.tw * spp;
-      const int nx = tx1 - tx0 + 1;
+      const int wLo = rowLo[y - ty0], wHi = rowHi[y - ty0];  // written columns (may pass tx1 at 1x1)
+      if (wLo > wHi) {
+        background(y, tx0, tx1);
+        continue;
+      }
+      const int nx = std::min(wHi, tx1 - tx0) + 1;  // columns wLo..nx-1 are looked at
+      if (wLo > 0) background(y, tx0, tx0 + wLo - 1);
+      if (nx <= tx1 - tx0) background(y, tx0 + nx, tx1);
       int nr = 0;
-      for (int i = 0; i < nx; ++i) {
+      for (int i = wLo; i < nx; ++i) {
         const size_t at = rowSlot + static_cast<size_t>(i) * spp;
         const int64_t* s1 = K1 + at;
         const int64_t* s2 = K2 + at;
@@ -849,12 +875,17 @@ struct TileJob {
         }
         covered[i] = nr > nr0;
       }
+      {
+        const size_t a = rowSlot + static_cast<size_t>(wLo) * spp, n = static_cast<size_t>(wHi - wLo + 1) * spp;
+        std::fill_n(K1 + a, n, kEmpty);
+        std::fill_n(K2 + a, n, kEmpty);
+      }
       for (int r = 0; r < nr; ++r) {
         const Request& q = req[r];
         const F4 c = shade(q.front, q.behind, (tx0 + q.x + 0.5) * s, cy);
         acc[q.x] = acc[q.x] + splat(q.weight) * c;
       }
-      for (int i = 0; i < nx; ++i) {
+      for (int i = wLo; i < nx; ++i) {
         const int x = tx0 + i;
         if (covered[i] || bgrow)
           finish(acc[i], bgrow ? bgrow + x * bgch : nullptr, orow + 4 * x);
@@ -882,12 +913,33 @@ bool haveAvx2() {
   static const bool yes = __builtin_cpu_supports("avx2");
   return yes;
 }
+#if !defined(__clang__)
+// And for AVX-512 (on 256-bit vectors: 64-bit integer min/max, mask
+// registers; fewer instructions per sample). GCC's avx512f implies FMA, so
+// contraction is switched off here: the pixels stay identical.
+#define SKETCHANIM_RENDER_AVX512 1
+template <int S>
+__attribute__((target("avx512f,avx512vl,avx512dq,avx512bw"), optimize("fp-contract=off"), flatten)) void runTileAvx512(
+    const TileJob& job, int tile, int64_t* keys) {
+  job.run<S>(tile, keys);
+}
+bool haveAvx512() {
+  static const bool yes = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+                          __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw");
+  return yes;
+}
+#endif
 #endif
 
 std::atomic<bool> gAvx2Allowed{true};
+std::atomic<bool> gAvx512Allowed{true};
 
 template <int S>
 void runTileBest(const TileJob& job, int tile, int64_t* keys) {
+#ifdef SKETCHANIM_RENDER_AVX512
+  if (haveAvx512() && gAvx512Allowed.load(std::memory_order_relaxed) && gAvx2Allowed.load(std::memory_order_relaxed))
+    return runTileAvx512<S>(job, tile, keys);
+#endif
 #ifdef SKETCHANIM_RENDER_AVX2
   if (haveAvx2() && gAvx2Allowed.load(std::memory_order_relaxed)) return runTileAvx2<S>(job, tile, keys);
 #endif
@@ -897,6 +949,7 @@ void runTileBest(const TileJob& job, int tile, int64_t* keys) {
 }  // namespace
 
 bool detail::setRenderAvx2Allowed(bool allowed) { return gAvx2Allowed.exchange(allowed); }
+bool detail::setRenderAvx512Allowed(bool allowed) { return gAvx512Allowed.exchange(allowed); }
 
 cv::Mat MeshRenderer::render(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const Eigen::MatrixX2d& UV,
                              const Eigen::VectorXd& z, const RenderTexture& texture, const RenderOptions& opt) {
@@ -951,7 +1004,7 @@ cv::Mat MeshRenderer::render(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& 
 
   const int nThreads = opt.threads == 2 && nTiles >= 2 ? 2 : 1;
   for (int k = 0; k < nThreads; ++k)
-    if (keys_[k].size() < 2 * lay.slots) keys_[k].resize(2 * lay.slots);
+    if (keys_[k].size() < 2 * lay.slots) keys_[k].resize(2 * lay.slots, kEmpty);  // kept all kEmpty between tiles
 
   cv::Mat out(opt.height, opt.width, CV_8UC4);
   const cv::Scalar& bgc = opt.backgroundColor;
@@ -987,9 +1040,11 @@ cv::Mat MeshRenderer::render(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& 
                     static_cast<float>(bgc[3] * 257.0)),
               {0, 0, 0, 0},
               static_cast<int>(std::floor(std::clamp(opt.alphaCutoff, -1.0, 255.0))),
+              nullptr,
               texture.width - 1.0,
               texture.height - 1.0};
   job.finish(zero4(), nullptr, job.emptyPx);  // the plain background pixel
+  if (job.thr == 0 && texture.transparentBits.size() == (texels + 63) / 64) job.transparentBits = texture.transparentBits.data();
 
   auto runTiles = [&](int first, int step, int64_t* keys) {
     for (int b = first; b < nTiles; b += step) {

@@ -300,6 +300,64 @@ TEST(Render, ReusedRendererEqualsOneOff) {
   EXPECT_EQ(maxAbsDiff(renderer.render(V, F, V, Eigen::VectorXd(), tex, big), a), 0);
 }
 
+TEST(Render, ReusedDepthLayersComeBackEmpty) {
+  // The tile layers are cleared only where a render wrote them: a renderer
+  // reused across sample counts, sizes that are not multiples of the tile or
+  // of 4 pixels, a mesh running off the frame and a discarding alpha cutoff
+  // must give what a fresh one gives, every time.
+  const cv::Mat texBgra = randomTexture(64, 64, true, 9);
+  const RenderTexture tex = prepareTexture(texBgra);
+  Eigen::MatrixX2d Va;
+  Eigen::MatrixX3i Fa;
+  gridMesh(-6, 3, 75, 66, 9, 8, 0.3, 5, Va, Fa);
+  // Two copies, the second turned and shifted, at crossing depths: both layers are used.
+  Eigen::MatrixX2d V(2 * Va.rows(), 2);
+  V << Va, (Va * Eigen::Rotation2Dd(0.4).toRotationMatrix().transpose()).rowwise() + Eigen::RowVector2d(12, -15);
+  Eigen::MatrixX3i F(2 * Fa.rows(), 3);
+  F << Fa, (Fa.array() + static_cast<int>(Va.rows())).matrix();
+  Eigen::VectorXd z(V.rows());
+  for (Eigen::Index v = 0; v < V.rows(); ++v) z(v) = v < Va.rows() ? V(v, 0) / 9.0 : 4.0 - V(v, 1) / 11.0;
+  MeshRenderer renderer;
+  int k = 0;
+  for (int samples : {2, 1, 3, 1, 2, 4, 2}) {
+    RenderOptions opt;
+    opt.width = 70 - 3 * k;
+    opt.height = 67 + 5 * k;
+    opt.samples = samples;
+    opt.alphaCutoff = k % 3 == 2 ? 60 : 0;
+    opt.transparent = k % 2 == 0;
+    const Eigen::MatrixX2d UV = (Eigen::MatrixX2d(V.rows(), 2) << Va, Va).finished();
+    const cv::Mat got = renderer.render(V, F, UV, z, tex, opt);
+    EXPECT_EQ(maxAbsDiff(got, renderMesh(V, F, UV, z, tex, opt)), 0) << "render " << k;
+    EXPECT_GT(cv::countNonZero(got.reshape(1)), 0);
+    ++k;
+  }
+}
+
+TEST(Render, TransparencyBitPlaneIsOptional) {
+  // Without the alpha-0 bit plane (e.g. a RenderTexture filled by hand) the
+  // transparency test reads the alpha bytes: same pixels.
+  cv::Mat texBgra = randomTexture(60, 50, true, 12);
+  for (int y = 0; y < 50; ++y)
+    for (int x = 0; x < 60; ++x)
+      if ((x / 7 + y / 5) % 3 == 0) texBgra.at<cv::Vec4b>(y, x)[3] = 0;
+  const RenderTexture tex = prepareTexture(texBgra);
+  RenderTexture plain = tex;
+  plain.transparentBits.clear();
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  gridMesh(2, 2, 58, 48, 8, 7, 0.3, 6, V, F);
+  for (int samples : {1, 2}) {
+    RenderOptions opt;
+    opt.width = 64;
+    opt.height = 54;
+    opt.samples = samples;
+    const cv::Mat a = renderMesh(V, F, V, Eigen::VectorXd(), tex, opt);
+    EXPECT_EQ(maxAbsDiff(a, renderMesh(V, F, V, Eigen::VectorXd(), plain, opt)), 0) << samples;
+    EXPECT_GT(cv::countNonZero(a.reshape(1)), 0);
+  }
+}
+
 namespace {
 
 using T23 = Eigen::Matrix<double, 2, 3>;
@@ -769,8 +827,9 @@ TEST(Render, SameInputsSameBytes) {
 }
 
 TEST(Render, GenericCodePathEqualsAvx2) {
-  // The tile code is built twice (generic and AVX2, picked at run time);
-  // both must give the same bytes. (Without AVX2 both runs are generic.)
+  // The tile code is built three times (generic, AVX2, AVX-512, picked at
+  // run time); all must give the same bytes. (Builds the CPU lacks fall back
+  // to the next one.)
   cv::Mat texBgra = randomTexture(90, 70, true, 41);
   cv::GaussianBlur(texBgra, texBgra, cv::Size(5, 5), 1.0);
   for (int y = 0; y < 70; ++y)
@@ -812,12 +871,17 @@ TEST(Render, GenericCodePathEqualsAvx2) {
         opt.threads = 2;
       }
       MeshRenderer r;
-      const cv::Mat best = r.render(V, F, UV, z, tex, opt);
+      const cv::Mat best = r.render(V, F, UV, z, tex, opt);  // AVX-512 where the CPU has it
+      const bool was512 = detail::setRenderAvx512Allowed(false);
+      const cv::Mat avx2 = r.render(V, F, UV, z, tex, opt);
       const bool was = detail::setRenderAvx2Allowed(false);
       const cv::Mat generic = r.render(V, F, UV, z, tex, opt);
       detail::setRenderAvx2Allowed(was);
+      detail::setRenderAvx512Allowed(was512);
       EXPECT_TRUE(was);
+      EXPECT_TRUE(was512);
       ASSERT_EQ(maxAbsDiff(best, generic), 0) << "samples " << samples << " variant " << variant;
+      ASSERT_EQ(maxAbsDiff(avx2, generic), 0) << "samples " << samples << " variant " << variant;
       compared += cv::countNonZero(best.reshape(1)) > 0 ? 1 : 0;
     }
   EXPECT_EQ(compared, 16);  // every case drew something

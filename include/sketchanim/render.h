@@ -32,11 +32,14 @@
 // 1x1): per pixel row of a triangle a conservative column range comes from
 // its edges' slopes, and over it the three exact integer edge functions, the
 // depth keys and the two-layer insert are evaluated 4 lanes at a time,
-// branch-free (GCC/Clang vector extensions; an AVX2 build of the same code
-// is picked at run time, no FMA, so the pixels are identical). The depth
-// layers are 64-bit keys (depth bits, then ~triangle index). A triangle whose
-// texels are all opaque (summed-area table, cached per texture and mesh)
-// skips the per-sample transparency test and one whose texels are all
+// branch-free (GCC/Clang vector extensions; AVX2 and, with GCC, AVX-512
+// builds of the same code are picked at run time, no FMA, so the pixels are
+// identical). The depth layers are 64-bit keys (depth bits, then ~triangle
+// index); they are cleared as pass 2 reads them, and per tile row only the
+// columns some triangle reached are read (the rest is background). A
+// triangle whose texels are all opaque (summed-area table, cached per texture
+// and mesh) skips the per-sample transparency test (which reads a bit plane
+// of the alpha-0 texels) and one whose texels are all
 // transparent is dropped; a pixel whose samples all hold the same (front,
 // behind) pair is shaded once (texture fetched once per pixel), edge pixels
 // once per distinct pair; texels are 16-bit premultiplied, two neighbours
@@ -56,6 +59,10 @@ struct RenderTexture {
   /// (0..65535): round(colour * alpha * 257 / 255) and alpha * 257.
   std::vector<uint16_t> bgraPremultiplied;
   std::vector<uint8_t> alpha;  ///< width*height straight 8-bit alpha (the transparency test)
+  /// Bit i = y*width+x (word i/64, bit i%64) set where alpha is 0: the default
+  /// transparency test reads this 8x smaller copy. Optional: when its size is
+  /// not ceil(width*height/64), alpha is read instead (same result).
+  std::vector<uint64_t> transparentBits;
   /// Mip levels 1, 2, ...: level k is ceil(width / 2^k) x ceil(height / 2^k),
   /// each texel the mean of (up to) 2x2 texels of level k-1, same encoding;
   /// down to a longest side of 1 or at most 12 levels.
@@ -116,6 +123,10 @@ struct RenderTriangle;  // set-up triangle (src/render.cpp)
 /// AVX2 when available). The output is the same either way. Returns the
 /// previous setting; do not call it while another thread renders.
 bool setRenderAvx2Allowed(bool allowed);
+/// Testing aid: false keeps renders off the AVX-512 build of the tile code
+/// (then AVX2 or generic as above; true, the default: AVX-512 where the CPU
+/// has it and AVX2 is allowed). Same output; returns the previous setting.
+bool setRenderAvx512Allowed(bool allowed);
 }
 
 /// Renders frames, keeping its scratch buffers (triangles, tiles, a tile's
