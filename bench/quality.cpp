@@ -4,7 +4,7 @@
 //
 //   build/sketchanim_quality [--seeds 10] [--kinds biped,quadruped,inanimate]
 //                            [--max-frames 48] [--json quality.json] [--real ../shared/data]
-//                            [--first-seed 1] [--only-track [--tracker fast|best] [--per-joint]
+//                            [--first-seed 1] [--only-map [--map-pictures DIR] [--map-verbose]] [--only-track [--tracker fast|best] [--per-joint]
 //                             [--no-cover-visibility] [--no-redetect] [--reassign]]
 //
 // --only-track scores the tracking stage alone (about 4x faster), with a
@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <fstream>
 #include <sstream>
@@ -270,6 +271,190 @@ std::string fmt(double v, int prec = 3) {
   return buf;
 }
 
+// --only-map: the mapping stage alone (from the true masks), a line per case
+// on stderr with its worst joint, and per kind a per-joint table of the mean
+// and max error (% of the sketch mask's box diagonal).
+struct JointStats {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> err;  // per joint, per case
+};
+
+// Picture for --map-pictures: the frame mask with the video skeleton (left),
+// the sketch mask with the true (green) and mapped (red) skeletons and the
+// matched boundary's points (blue) (right).
+void drawSkeleton(cv::Mat& img, const Eigen::MatrixX2d& J, const Eigen::MatrixX2i& bones, cv::Scalar col, double k) {
+  for (int b = 0; b < bones.rows(); ++b)
+    cv::line(img, cv::Point2d(J(bones(b, 0), 0) * k, J(bones(b, 0), 1) * k), cv::Point2d(J(bones(b, 1), 0) * k, J(bones(b, 1), 1) * k), col, 1,
+             cv::LINE_AA);
+  for (int j = 0; j < J.rows(); ++j) cv::circle(img, cv::Point2d(J(j, 0) * k, J(j, 1) * k), 3, col, -1, cv::LINE_AA);
+}
+
+void mapPicture(const fs::path& file, const cv::Mat& frameMask, const Skeleton& kv, const cv::Mat& sketchMask, const Skeleton& truth,
+                const MappingResult& m, const Eigen::MatrixX2d& bv) {
+  const int H = 400;
+  const double kv_ = double(H) / frameMask.rows, ks = double(H) / sketchMask.rows;
+  cv::Mat a, b;
+  cv::cvtColor(frameMask / 2 + 100, a, cv::COLOR_GRAY2BGR);
+  cv::cvtColor(sketchMask / 2 + 100, b, cv::COLOR_GRAY2BGR);
+  cv::resize(a, a, cv::Size(), kv_, kv_);
+  cv::resize(b, b, cv::Size(), ks, ks);
+  drawSkeleton(a, kv.joints, kv.bones, cv::Scalar(0, 0, 255), kv_);
+  for (int i = 0; i < m.match.matched.rows(); i += 4) {
+    const double h = double(i) / m.match.matched.rows() * 180;
+    cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(h, 255, 255)), bgr;
+    cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+    const cv::Vec3b c = bgr.at<cv::Vec3b>(0, 0);
+    cv::circle(b, cv::Point2d(m.match.matched(i, 0) * ks, m.match.matched(i, 1) * ks), 2, cv::Scalar(c[0], c[1], c[2]), -1);
+    cv::circle(a, cv::Point2d(bv(i, 0) * kv_, bv(i, 1) * kv_), 2, cv::Scalar(c[0], c[1], c[2]), -1);
+  }
+  for (std::size_t q = 0; q < m.protrusions.size(); ++q) {
+    const Protrusion& pr = m.protrusions[q];
+    for (std::size_t k = 0; k + 1 < pr.path.size(); ++k)
+      cv::line(b, cv::Point2d(pr.path[k].x() * ks, pr.path[k].y() * ks), cv::Point2d(pr.path[k + 1].x() * ks, pr.path[k + 1].y() * ks),
+               int(k) < pr.limbEnd ? cv::Scalar(0, 200, 255) : cv::Scalar(200, 200, 0), 1);
+    cv::circle(b, cv::Point2d(pr.leaf.x() * ks, pr.leaf.y() * ks), 6, cv::Scalar(0, 200, 255), 1);
+  }
+  for (std::size_t j = 0; j < m.leafProtrusion.size(); ++j)
+    if (m.leafProtrusion[j] >= 0)
+      cv::putText(b, std::to_string(m.leafProtrusion[j]), cv::Point2d(m.mapped.joints(j, 0) * ks + 4, m.mapped.joints(j, 1) * ks),
+                  cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0));
+  for (std::size_t q = 0; q < m.protrusions.size(); ++q)
+    cv::putText(b, std::to_string(q), cv::Point2d(m.protrusions[q].leaf.x() * ks - 12, m.protrusions[q].leaf.y() * ks),
+                cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(120, 0, 120));
+  drawSkeleton(b, truth.joints, truth.bones, cv::Scalar(0, 160, 0), ks);
+  for (int j = 0; j < truth.jointCount() && j < static_cast<int>(kv.names.size()); ++j) {
+    const std::string& nm = kv.names[j];
+    const std::size_t u = nm.find('_');
+    const std::string tag = u != std::string::npos && u + 1 < nm.size() ? nm.substr(0, 1) + nm.substr(u + 1, 1) : nm.substr(0, 2);
+    cv::putText(b, tag, cv::Point2d(truth.joints(j, 0) * ks - 14, truth.joints(j, 1) * ks + 10), cv::FONT_HERSHEY_PLAIN, 0.8,
+                cv::Scalar(0, 100, 0));
+    cv::putText(a, tag, cv::Point2d(kv.joints(j, 0) * kv_ - 14, kv.joints(j, 1) * kv_ + 10), cv::FONT_HERSHEY_PLAIN, 0.8,
+                cv::Scalar(0, 0, 120));
+  }
+  drawSkeleton(b, m.mapped.joints, m.mapped.bones, cv::Scalar(0, 0, 255), ks);
+  cv::Mat out;
+  cv::hconcat(a, b, out);
+  cv::imwrite(file.string(), out);
+}
+
+void mapOnly(SynthKind kind, int firstSeed, int seeds, int maxFrames, Accum& a, std::map<std::string, JointStats>& perJoint, json& out,
+             const std::string& pictures, bool verbose) {
+  for (int s = firstSeed; s < firstSeed + seeds; ++s) {
+    SynthOptions so;
+    so.seed = static_cast<std::uint64_t>(s);
+    so.kind = kind;
+    // As scoreCase makes it (the frame count changes the generated case).
+    SynthCase c = makeSynthCase(so);
+    if (maxFrames > 0 && c.frames > maxFrames) {
+      so.frames = maxFrames;
+      c = makeSynthCase(so);
+    }
+    Eigen::MatrixX2d bs = boundaryPolygon(c.sketchMask), bv = boundaryPolygon(c.frameMask);
+    auto t0 = Clock::now();
+    MappingResult m = mapSkeletonToSketch(c.videoSkeleton, bv, bs);
+    const double ms = msSince(t0);
+    a.add("map_ms", ms);
+    if (m.status == MappingStatus::Failed) {
+      std::fprintf(stderr, "  %s seed %d: mapping failed: %s\n", c.variant.c_str(), s, m.message.c_str());
+      continue;
+    }
+    JointError e = skeletonMappingError(c.sketchSkeleton.joints, m.mapped.joints, c.sketchMask);
+    a.add("map_err_mean_pct", e.meanPercent);
+    a.add("map_err_max_pct", e.maxPercent);
+    if (!pictures.empty()) {
+      // the video boundary's points in the same colours as their matches
+      fs::create_directories(pictures);
+      mapPicture(fs::path(pictures) / (synthKindName(kind) + "_" + std::to_string(s) + ".png"), c.frameMask, c.videoSkeleton,
+                 c.sketchMask, c.sketchSkeleton, m, bv);
+    }
+    if (verbose) {
+      for (std::size_t q = 0; q < m.protrusions.size(); ++q)
+        std::fprintf(stderr, "    protrusion %zu leaf (%.0f %.0f) hw %.1f body %.1f section %.1f prom %.1f\n", q, m.protrusions[q].leaf.x(),
+                     m.protrusions[q].leaf.y(), m.protrusions[q].halfWidth, m.protrusions[q].bodyHalfWidth,
+                     m.protrusions[q].sectionHalfWidth, m.protrusions[q].prominence);
+      for (std::size_t j = 0; j < m.leafProtrusion.size(); ++j)
+        if (m.leafProtrusion[j] >= 0) std::fprintf(stderr, "    leaf %s -> %d\n", c.videoSkeleton.names[j].c_str(), m.leafProtrusion[j]);
+    }
+    const double diag = maskBoxDiagonal(c.sketchMask);
+    JointStats& js = perJoint[c.variant];
+    const int J = c.sketchSkeleton.jointCount();
+    if (js.names.empty()) {
+      js.names = c.videoSkeleton.names;
+      js.err.assign(J, {});
+    }
+    int worst = 0;
+    double wv = -1;
+    for (int j = 0; j < J && j < static_cast<int>(js.err.size()); ++j) {
+      const double v = 100.0 * (c.sketchSkeleton.joints.row(j) - m.mapped.joints.row(j)).norm() / diag;
+      js.err[j].push_back(v);
+      if (v > wv) wv = v, worst = j;
+    }
+    out["cases"].push_back({{"kind", synthKindName(kind)}, {"seed", s}, {"map_err_mean_pct", e.meanPercent},
+                            {"map_err_max_pct", e.maxPercent}, {"map_ms", ms}});
+    std::fprintf(stderr, "  %s %s seed %d: mean %.2f max %.2f (worst %s) %.1f ms\n", synthKindName(kind).c_str(),
+                 c.variant.c_str(), s, e.meanPercent, e.maxPercent,
+                 worst < static_cast<int>(js.names.size()) ? js.names[worst].c_str() : "?", ms);
+  }
+}
+
+void printJointStats(const std::map<std::string, JointStats>& perJoint) {
+  for (const auto& [variant, js] : perJoint) {
+    std::printf("\n%s per joint (mean / max %%, n cases):", variant.c_str());
+    for (std::size_t j = 0; j < js.err.size(); ++j) {
+      if (js.err[j].empty()) continue;
+      double sum = 0, mx = 0;
+      for (double v : js.err[j]) sum += v, mx = std::max(mx, v);
+      std::printf(" %s %.2f/%.1f;", j < js.names.size() ? js.names[j].c_str() : "?", sum / js.err[j].size(), mx);
+    }
+    std::printf("\n");
+  }
+}
+
+void realMapOnly(const fs::path& root) {
+  std::printf("\n| real case | mapping error mean / max %% | ms |\n|---|---|---|\n");
+  std::vector<fs::path> dirs;
+  for (auto& e : fs::directory_iterator(root / "cases"))
+    if (e.is_directory()) dirs.push_back(e.path());
+  std::sort(dirs.begin(), dirs.end());
+  for (const fs::path& d : dirs) {
+    Skeleton kv = readSkeleton((d / "video_skeleton.json").string());
+    Skeleton ks = readSkeleton((d / "sketch_skeleton.json").string());
+    cv::Mat sketchMask = loadMask((d / "sketch_mask.png").string());
+    cv::Mat fm;
+    std::string from = "true masks";
+    if (fs::exists(d / "frame_mask.png")) {
+      fm = loadMask((d / "frame_mask.png").string());
+    } else {  // no true frame mask: segmented as the pipeline does, from ~9 sampled frames
+      fs::path videoPath = fs::exists(d / "video.mp4") ? d / "video.mp4" : d / "video.gif";
+      std::vector<cv::Mat> samples;
+      VideoReader reader(videoPath.string());
+      const int step = std::max(1, reader.info().frameCount / 9);
+      cv::Mat f, first;
+      for (int i = 0; reader.read(f) && samples.size() < 9; ++i) {
+        if (i == 0) first = f.clone();
+        if (i % step == 0) samples.push_back(f.clone());
+      }
+      SegmentResult sr = segmentFrame(first, kv, samples);
+      if (sr.status != SegmentStatus::Ok) continue;
+      fm = sr.mask;
+      from = "segmented frame";
+    }
+    auto t0 = Clock::now();
+    MappingResult m = mapSkeletonToSketch(kv, boundaryPolygon(fm), boundaryPolygon(sketchMask));
+    const double ms = msSince(t0);
+    if (m.status == MappingStatus::Failed) continue;
+    JointError je = skeletonMappingError(ks.joints, m.mapped.joints, sketchMask);
+    const double diag = maskBoxDiagonal(sketchMask);
+    std::printf("| %s (%s) | %s / %s | %.1f |\n", d.filename().c_str(), from.c_str(), fmt(je.meanPercent, 2).c_str(),
+                fmt(je.maxPercent, 2).c_str(), ms);
+    std::fprintf(stderr, "  %s per joint:", d.filename().c_str());
+    for (int j = 0; j < ks.jointCount(); ++j)
+      std::fprintf(stderr, " %s %.1f;", j < static_cast<int>(kv.names.size()) ? kv.names[j].c_str() : "?",
+                   100.0 * (ks.joints.row(j) - m.mapped.joints.row(j)).norm() / diag);
+    std::fprintf(stderr, "\n");
+  }
+}
+
 // Issue item 4, the silhouette check: the frame-0 mask, meshed and skinned
 // (BBW + LBS, as the pipeline does for the sketch) by the tracked skeleton,
 // against a segmentation of each frame (segmentFrame seeded by the tracked
@@ -416,6 +601,12 @@ int main(int argc, char** argv) {
   bool onlyTrack = false, perJoint = false;
   std::string tracker = "best";
   app.add_option("--first-seed", firstSeed, "First seed (cases use seeds first..first+N-1)");
+  bool onlyMap = false;
+  std::string mapPictures;
+  bool mapVerbose = false;
+  app.add_flag("--map-verbose", mapVerbose, "With --only-map: the protrusions and the leaves' assignment per case on stderr");
+  app.add_option("--map-pictures", mapPictures, "With --only-map: write a picture per case into this folder");
+  app.add_flag("--only-map", onlyMap, "Score the mapping stage only (seconds; per-case lines on stderr, per-joint table; --real: mapping only)");
   app.add_flag("--only-track", onlyTrack, "Score the tracking stage only (faster; per-case lines on stderr)");
   app.add_flag("--per-joint", perJoint, "With --only-track: per-joint visibility and distance errors on stderr");
   TrackOptions trackBase;
@@ -446,6 +637,26 @@ int main(int argc, char** argv) {
       {"track_ms_per_frame", "track ms/frame"}, {"decode_ms_per_frame", "decode ms/frame"},
       {"pipeline_ms", "pipeline ms"}};
   json out;
+  if (onlyMap) {
+    Accum all;
+    std::map<std::string, JointStats> pj;
+    std::printf("| kind | map err mean %% | map err max %% | map ms |\n|---|---|---|---|\n");
+    for (SynthKind kind : kindList) {
+      Accum a;
+      mapOnly(kind, firstSeed, seeds, maxFrames, a, pj, out, mapPictures, mapVerbose);
+      std::printf("| %s | %s | %s | %s |\n", synthKindName(kind).c_str(), fmt(a.mean("map_err_mean_pct"), 2).c_str(),
+                  fmt(a.mean("map_err_max_pct"), 2).c_str(), fmt(a.mean("map_ms"), 1).c_str());
+      all.merge(a);
+    }
+    printJointStats(pj);
+    if (!real.empty()) realMapOnly(real);
+    fs::remove_all(tmp);
+    if (!jsonPath.empty()) {
+      std::ofstream f(jsonPath);
+      f << out.dump(1) << "\n";
+    }
+    return 0;
+  }
   Accum overall;
   auto start = Clock::now();
   std::map<std::string, Accum> perKind;

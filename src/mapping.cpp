@@ -173,6 +173,36 @@ std::vector<Protrusion> protrusions(const Eigen::MatrixX2d& bs, const Eigen::Vec
       p.path.push_back(g.toPix(chain[m]));
       if (geo[chain[m]] > saddle) p.limbEnd = static_cast<int>(p.path.size()) - 1;
     }
+    {
+      // Cross-sections across the medial path along its limb part (median).
+      const int np = static_cast<int>(p.path.size());
+      const auto insideAt = [&](const Eigen::Vector2d& x) {
+        return g.inside(static_cast<int>(std::floor((x.x() - g.o.x()) * g.s)), static_cast<int>(std::floor((x.y() - g.o.y()) * g.s)));
+      };
+      const double step = 0.5 / g.s, reach = 0.5 * diag;
+      std::vector<double> sec;
+      double arc = 0, atLeaf = -1;  // the section 2 half-widths up from the leaf (above a foot)
+      for (int m = 0; m <= std::min(p.limbEnd, np - 1); m += 2) {
+        if (m > 0) arc += (p.path[m] - p.path[m - 2]).norm();
+        const Eigen::Vector2d d = p.path[std::min(np - 1, m + 3)] - p.path[std::max(0, m - 3)];
+        if (!(d.norm() > 0)) continue;
+        const Eigen::Vector2d nrm = Eigen::Vector2d(-d.y(), d.x()).normalized();
+        double lo = 0, hi = 0;
+        while (lo < reach && insideAt(p.path[m] - (lo + step) * nrm)) lo += step;
+        while (hi < reach && insideAt(p.path[m] + (hi + step) * nrm)) hi += step;
+        sec.push_back(0.5 * (lo + hi));
+        if (atLeaf < 0 && arc >= 2 * p.halfWidth) atLeaf = sec.back();
+      }
+      if (atLeaf < 0) atLeaf = sec.empty() ? p.halfWidth : sec.back();
+      std::nth_element(sec.begin(), sec.begin() + sec.size() / 2, sec.end());
+      p.sectionHalfWidth = sec.empty() ? p.halfWidth : std::min(atLeaf, sec[sec.size() / 2]);
+    }
+    {
+      std::vector<double> w;
+      for (size_t m = k; m < chain.size() && static_cast<int>(m - k) <= p.limbEnd; ++m) w.push_back(dtAt(chain[m]) / g.s);
+      std::nth_element(w.begin(), w.begin() + w.size() / 2, w.end());
+      p.bodyHalfWidth = w.empty() ? p.halfWidth : std::max(p.halfWidth, w[w.size() / 2]);
+    }
     out.push_back(std::move(p));
   }
   return out;
@@ -263,6 +293,7 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
   const int J = video.jointCount();
   res.leafProtrusion.assign(J, -1);
   res.protrusions = protrusions(bs, joints.row(root).transpose(), o);
+  const Grid grid = rasterise(bs, o.limbGridCells);
   const std::vector<int> leaves = leafCycle(video, root, o.limbOrderReach);
   const int nL = static_cast<int>(leaves.size()), nP = static_cast<int>(res.protrusions.size());
   if (nL == 0 || nP == 0) return;
@@ -289,6 +320,15 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
   std::vector<double> leafDepth(nL);
   for (int l = 0; l < nL; ++l)
     leafDepth[l] = closestBoundaryPoint(bv, res.videoJoints.row(leaves[l]).transpose()).distance;
+  // A single limb's half-width in the sketch: the lower quartile over the
+  // protrusions (heads and fused pairs are wider).
+  double sketchLimbWidth = 0;
+  {
+    std::vector<double> w;
+    for (const Protrusion& p : res.protrusions) w.push_back(p.bodyHalfWidth);
+    std::nth_element(w.begin(), w.begin() + w.size() / 4, w.end());
+    sketchLimbWidth = w[w.size() / 4];
+  }
   Eigen::MatrixXd cost(nL, nP);
   Eigen::MatrixXd costShared(nL, nP);  // without the in-limb discount
   Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic> inLimb(nL, nP);
@@ -311,6 +351,13 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
                                                               : (leaf - pr.leaf).norm() / diag + o.limbLengthWeight * lr;
       cost(l, p) = inLimb(l, p) ? 0.0 : costShared(l, p);
     }
+  // Limbs that may share a protrusion (a pair of legs): as many joints, at
+  // least two (hip and ankle; single bones stuck in one blob, like branches
+  // in a canopy, are not split), and video lengths within a factor 1.5.
+  const auto alike = [&](int a, int b) {
+    return chains[a].size() == chains[b].size() && chains[a].size() >= 2 &&
+           std::max(videoLength[a], videoLength[b]) <= 1.5 * std::min(videoLength[a], videoLength[b]);
+  };
   // Order-preserving cyclic partial assignment: leaves in the cyclic order
   // ord (from its first), protrusions from every rotation; DP with skips.
   const double inf = std::numeric_limits<double>::infinity();
@@ -345,8 +392,10 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
             if (j > 0 && dp[at(i, j - 1)] + o.protrusionSkipCost < b) b = dp[at(i, j - 1)] + o.protrusionSkipCost, m = 2;
             if (i > 0 && j > 0 && dp[at(i - 1, j - 1)] + cost(ord[i - 1], pj) < b)
               b = dp[at(i - 1, j - 1)] + cost(ord[i - 1], pj), m = 3;
-            if (o.limbShareCost >= 0 && i > 1 && j > 0 && bases[ord[i - 2]] == bases[ord[i - 1]] &&
-                res.protrusions[pj].halfWidth >= o.limbShareWidthRatio * scale * std::max(leafDepth[ord[i - 2]], leafDepth[ord[i - 1]])) {
+            if (o.limbShareCost >= 0 && i > 1 && j > 0 && bases[ord[i - 2]] == bases[ord[i - 1]] && alike(ord[i - 2], ord[i - 1]) &&
+                res.protrusions[pj].prominence >= o.limbShareMinElongation * res.protrusions[pj].sectionHalfWidth &&
+                res.protrusions[pj].sectionHalfWidth >=
+                    o.limbShareWidthRatio * std::min(sketchLimbWidth, scale * std::max(leafDepth[ord[i - 2]], leafDepth[ord[i - 1]]))) {
               const double c = dp[at(i - 2, j - 1)] + costShared(ord[i - 2], pj) + costShared(ord[i - 1], pj) + o.limbShareCost;
               if (c < b) b = c, m = 4;
             }
@@ -381,6 +430,27 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
   for (int l = 0; l < nL; ++l) ord0[l] = l;
   Match bestMatch;
   assign(ord0, bestMatch);
+  // Two limbs sharing a protrusion take the sides their first joints (hips)
+  // have in the MVC mapping along the tip's tangent; the leaves' cyclic
+  // order says less when the video's legs cross. When the hips are within a
+  // quarter of the protrusion's half-width of each other along it, the MVC
+  // leaves' sides.
+  for (int l = 0; l < nL; ++l) {
+    if (bestMatch.side[l] != -1) continue;
+    int l2 = -1;
+    for (int m = 0; m < nL; ++m)
+      if (m != l && bestMatch.side[m] == 1 && bestMatch.protrusion[m] == bestMatch.protrusion[l]) l2 = m;
+    if (l2 < 0 || chains[l].size() < 2 || chains[l2].size() < 2) continue;
+    const Protrusion& pr = res.protrusions[bestMatch.protrusion[l]];
+    const int nb = static_cast<int>(bs.rows()), dv = std::max(1, nb / 60);
+    Eigen::Vector2d t = (bs.row((pr.vertex + dv) % nb) - bs.row((pr.vertex - dv + nb) % nb)).transpose();
+    if (!(t.norm() > 0)) continue;
+    t.normalize();
+    const double d = (joints.row(chains[l][0]) - joints.row(chains[l2][0])).dot(t.transpose());
+    // Hips about on top of each other (a side view): the MVC leaves decide.
+    const double dl = (joints.row(leaves[l]) - joints.row(leaves[l2])).dot(t.transpose());
+    if (std::abs(d) > 0.25 * pr.sectionHalfWidth ? d > 0 : dl > 0) bestMatch.side[l] = 1, bestMatch.side[l2] = -1;
+  }
   for (int l = 0; l < nL; ++l) {
     const int pi = bestMatch.protrusion[l];
     if (pi < 0) continue;
@@ -388,30 +458,76 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
     const std::vector<int>& chain = chains[l];
     res.leafProtrusion[leaves[l]] = pi;
     const int side = bestMatch.side[l];
-    if (side == 0 && inLimb(l, pi)) continue;  // MVC already put the leaf in this limb
+    if (side == 0 && inLimb(l, pi)) {  // MVC already put the leaf in this limb
+      if (o.limbSnapInterior && chains[l].size() >= 3 && p0.path.size() >= 2) {
+        // its joints between the first and the leaf go onto the medial path
+        const int end = std::min<int>(p0.limbEnd, static_cast<int>(p0.path.size()) - 1);
+        for (size_t m = 1; m + 1 < chains[l].size(); ++m) {
+          const Eigen::Vector2d x = joints.row(chains[l][m]).transpose();
+          Eigen::Vector2d best = x;
+          double bd = std::numeric_limits<double>::infinity();
+          for (int q = 0; q < end; ++q) {
+            const Eigen::Vector2d a = p0.path[q], b = p0.path[q + 1];
+            const double len2 = (b - a).squaredNorm();
+            const double u = len2 > 0 ? std::clamp((x - a).dot(b - a) / len2, 0.0, 1.0) : 0.0;
+            const Eigen::Vector2d y = a + u * (b - a);
+            if ((y - x).norm() < bd) bd = (y - x).norm(), best = y;
+          }
+          if (bd <= o.limbSnapWidths * p0.bodyHalfWidth) joints.row(chains[l][m]) = best.transpose();
+        }
+      }
+      continue;
+    }
     Protrusion p = p0;
     if (side != 0 && p.path.size() >= 2) {
-      // Two limbs in one protrusion: side by side, limbShareOffset half-widths
-      // either side of the medial path (across the tip: the first in the cycle on
-      // the side B_s reaches first), the leaves nearer the tip.
+      // Two limbs in one protrusion (legs drawn fused): each takes one half
+      // of the protrusion's cross-section (across the medial path, the first
+      // in the cycle on the side B_s reaches first), at the middle of its
+      // half; the leaf then moves out towards the end until the outside is
+      // that half's half-width ahead (the centre of its rounded end).
       const int nb = static_cast<int>(bs.rows()), dv = std::max(1, nb / 60);
       Eigen::Vector2d t = (bs.row((p.vertex + dv) % nb) - bs.row((p.vertex - dv + nb) % nb)).transpose();
       if (t.norm() > 0) t.normalize();
       Eigen::Vector2d out = bs.row(p.vertex).transpose() - p.leaf;
       if (out.norm() > 0) out.normalize();
-      const Eigen::Vector2d shift = o.limbShareOffset * p.halfWidth * side * t;
-      for (auto& q : p.path) q += shift;
-      p.path[0] += 0.5 * p.halfWidth * out;
-      p.leaf = p.path[0];
+      const double step = 0.5 / grid.s;
+      const auto insideAt = [&](const Eigen::Vector2d& x) {
+        const double cx = (x.x() - grid.o.x()) * grid.s, cy = (x.y() - grid.o.y()) * grid.s;
+        return grid.inside(static_cast<int>(std::floor(cx)), static_cast<int>(std::floor(cy)));
+      };
+      const double maxReach = 4.0 * p.bodyHalfWidth + 2.0 / grid.s;
+      double quarter = 0.5 * p.bodyHalfWidth;
+      const int np = static_cast<int>(p.path.size());
+      std::vector<Eigen::Vector2d> shifted(np);
+      for (int m = 0; m < np; ++m) {
+        const int a = std::max(0, m - 3), b = std::min(np - 1, m + 3);
+        Eigen::Vector2d d = p.path[b] - p.path[a];
+        Eigen::Vector2d nrm = d.norm() > 0 ? Eigen::Vector2d(-d.y(), d.x()).normalized() : t;
+        if (nrm.dot(t) < 0) nrm = -nrm;
+        double lo = 0, hi = 0;
+        while (lo < maxReach && insideAt(p.path[m] - (lo + step) * nrm)) lo += step;
+        while (hi < maxReach && insideAt(p.path[m] + (hi + step) * nrm)) hi += step;
+        // centre of this limb's half of the section [-lo, hi]
+        const double mid = 0.5 * (hi - lo);
+        const double c = mid + 2 * o.limbShareOffset * (side < 0 ? 0.5 * (-lo - mid) : 0.5 * (hi - mid));
+        if (m == 0) quarter = 0.25 * (lo + hi);
+        shifted[m] = p.path[m] + c * nrm;
+      }
+      p.path = shifted;
+      Eigen::Vector2d leaf = p.path[0];
+      for (double a = 0; a < maxReach && insideAt(leaf + (quarter + step) * out); a += step) leaf += step * out;
+      p.path.insert(p.path.begin(), leaf);
+      p.leaf = leaf;
     }
     const int k = static_cast<int>(chain.size());
     joints.row(leaves[l]) = p.leaf.transpose();
-    if (k < (o.limbMoveFirst && side == 0 ? 2 : 3) || p.path.size() < 2) continue;
+    const bool moveFirst = o.limbMoveFirst && (side == 0 || o.limbShareMoveFirst);
+    if (k < (moveFirst ? 2 : 3) || p.path.size() < 2) continue;
     // The joints between the leaf and the base joint go along the medial
     // path, up to its point nearest the base (or the first limb joint, which
     // then keeps its MVC place), spaced by the video bone lengths.
     std::vector<int> full = chain;
-    if (o.limbMoveFirst && side == 0) full.insert(full.begin(), bases[l]);
+    if (moveFirst) full.insert(full.begin(), bases[l]);
     const int kf = static_cast<int>(full.size());
     const Eigen::Vector2d anchor = joints.row(full[0]).transpose();
     double arc = 0, arcAnchor = 0, bd = inf;

@@ -386,3 +386,37 @@ TEST(Mapping, FusedSketchLegsTakeBothVideoLegsSideBySide) {
   const MappingResult n = mapSkeletonToSketch(k, bv, bs, o);
   EXPECT_FALSE(n.leafProtrusion[4] >= 0 && n.leafProtrusion[4] == n.leafProtrusion[7]);
 }
+
+TEST(Mapping, FusedSketchLegsFollowTheHipsWhenTheVideoLegsCross) {
+  // A walking pose: the legs cross just below the hips (l_knee and l_ankle
+  // on the right), the hips keep their sides. The sketch's fused legs are side by side
+  // uncrossed, so each leg takes its hip's side.
+  const Eigen::MatrixX2d bv = twoLegs(), bs = fusedLegs();
+  Skeleton k = legSkeleton();
+  k.joints.row(2) << 140, 210;  // l_hip, near the pelvis
+  k.joints.row(3) << 175, 290;  // l_knee
+  k.joints.row(4) << 178, 335;  // l_ankle
+  k.joints.row(5) << 160, 210;  // r_hip
+  k.joints.row(6) << 125, 290;  // r_knee
+  k.joints.row(7) << 122, 335;  // r_ankle
+  const MappingResult r = mapSkeletonToSketch(k, bv, bs);
+  ASSERT_NE(r.status, MappingStatus::Failed) << r.message;
+  ASSERT_GE(r.leafProtrusion[4], 0);
+  ASSERT_EQ(r.leafProtrusion[4], r.leafProtrusion[7]);
+  EXPECT_LT(r.mapped.joints(4, 0), 145.0);
+  EXPECT_GT(r.mapped.joints(7, 0), 155.0);
+  for (int j : {4, 7}) EXPECT_TRUE(insidePolygon(bs, r.mapped.joints.row(j).transpose())) << j;
+}
+
+TEST(Mapping, ProtrusionCrossSectionSpansBothFusedLegs) {
+  // The fused legs are 90 px wide: the cross-section's half is about 45 px,
+  // about twice a separate leg's (35 px wide).
+  const Eigen::MatrixX2d bs = fusedLegs(), bv = twoLegs();
+  const auto fused = findProtrusions(bs, Eigen::Vector2d(150, 200));
+  const auto apart = findProtrusions(bv, Eigen::Vector2d(150, 200));
+  double fusedMax = 0, apartMax = 0;
+  for (const auto& p : fused) if (p.leaf.y() > 250) fusedMax = std::max(fusedMax, p.sectionHalfWidth);
+  for (const auto& p : apart) if (p.leaf.y() > 250) apartMax = std::max(apartMax, p.sectionHalfWidth);
+  EXPECT_NEAR(fusedMax, 45.0, 6.0);
+  EXPECT_NEAR(apartMax, 17.5, 4.0);
+}

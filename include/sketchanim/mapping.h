@@ -15,13 +15,16 @@
 //     along B_s, in B_s's order), by an order-preserving cyclic assignment
 //     that may leave limbs or protrusions out and may give two sibling limbs
 //     one wide protrusion (legs drawn fused). A limb whose MVC leaf already
-//     lies in its protrusion keeps its MVC joints; otherwise the leaf goes to
+//     lies in its protrusion keeps its MVC joints (its elbow or knee moved
+//     onto the medial path when close to it); otherwise the leaf goes to
 //     the centre of the protrusion's rounded end and the limb's other joints
 //     (and its base joint's child, e.g. the shoulder) are spread along the
 //     medial path from there towards the base joint by the video bone
 //     lengths. This handles poses that MVC cannot: a video limb folded
 //     against the body (no protrusion of its own in B_v) while the sketch's
-//     limb sticks out;
+//     limb sticks out. Two limbs sharing a protrusion each take one half of
+//     its cross-section (left/right by their first joints, the hips, as MVC
+//     put them), their first joints keep their MVC places;
 //  5. pose matching (motion.h matchPose) from the root chosen on K_v
 //     (skeleton.h chooseRoot; the sketch root is the same joint).
 //
@@ -56,7 +59,7 @@ struct MappingOptions {
   /// A protrusion of B_s must rise this much (fraction of B_s's bounding-box
   /// diagonal) in geodesic distance from the root above the lower of the two
   /// saddles around it along B_s (its prominence) ...
-  double limbMinProminence = 0.06;
+  double limbMinProminence = 0.04;
   /// ... and at least this many times its own half-width at the tip.
   double limbMinElongation = 1.0;
   /// Assignment costs, in fractions of the diagonal: a limb matched to a
@@ -77,17 +80,31 @@ struct MappingOptions {
   /// A placed limb's first joint (shoulder, hip) moves along the medial path
   /// too (true), or keeps its MVC place (false).
   bool limbMoveFirst = true;
+  /// A limb that keeps its MVC joints has its joints between the first and
+  /// the leaf (elbow, knee) moved onto the protrusion's medial path (limb
+  /// part) when within limbSnapWidths body half-widths of it.
+  bool limbSnapInterior = true;
+  double limbSnapWidths = 0.5;
+  /// ... also for two limbs sharing a protrusion.
+  bool limbShareMoveFirst = false;
   /// The limbs' cyclic order: leafCycle with this reach.
   double limbOrderReach = 0.35;
-  /// Two sibling limbs (same base joint, next to each other in the cycle) may
+  /// Two sibling limbs (same base joint, next to each other in the cycle, as
+  /// many joints and at least two, video lengths within a factor 1.5) may
   /// share one protrusion (legs drawn fused) at this extra cost (< 0: never);
   /// they are then placed side by side in it.
   double limbShareCost = 0.3;
-  /// ... only when the protrusion's half-width is at least this many times
-  /// the larger of the two video leaves' depths inside B_v (times the size
-  /// ratio): a protrusion as wide as two limbs.
+  /// ... only when the protrusion's cross-section
+  /// (Protrusion::sectionHalfWidth) is at least this many times a single
+  /// limb's half-width: the smaller of the two video leaves' larger depth
+  /// inside B_v (times the size ratio) and the lower quartile of the
+  /// bodyHalfWidth of the sketch's protrusions (a protrusion as wide as two limbs) ...
   double limbShareWidthRatio = 1.6;
-  /// Shared limbs go this many half-widths either side of the medial path.
+  /// ... and its prominence at least this many times its sectionHalfWidth
+  /// (elongated like a pair of legs, not a round blob like a canopy).
+  double limbShareMinElongation = 2.0;
+  /// Shared limbs go this fraction of the way from the middle of the
+  /// protrusion's cross-section to its side (0.5: the middle of their half).
   double limbShareOffset = 0.5;
   /// Raster resolution (cells on the longest side of B_s's box) of the
   /// distance fields behind limb placement.
@@ -103,6 +120,14 @@ struct Protrusion {
   Eigen::Vector2d leaf = Eigen::Vector2d::Zero();
   double prominence = 0;     ///< pixels of geodesic distance
   double halfWidth = 0;      ///< distance from leaf to the outside, pixels
+  /// Median distance to the outside along the limb part of the medial path
+  /// (at least halfWidth), pixels: the limb's half-width.
+  double bodyHalfWidth = 0;
+  /// Half-length of the cross-sections of B_s across the medial path: the
+  /// smaller of the one two halfWidths up the path from the leaf (above a
+  /// foot) and the median over the limb part,
+  /// pixels (two limbs drawn fused: both limbs' width).
+  double sectionHalfWidth = 0;
   std::vector<Eigen::Vector2d> path;  ///< medial path from leaf towards the root (sketch pixels)
   int limbEnd = 0;           ///< last index of path still above the saddle (the limb proper)
 };
