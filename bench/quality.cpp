@@ -103,8 +103,19 @@ struct CaseScore {
   std::string error;
 };
 
+// Tracking diagnostics (--only-track): --perturb N adds uniform noise of
+// +-N grey levels (deterministic per case and frame) to the decoded frames,
+// to check that a case's score does not hinge on tiny input changes;
+// --dump DIR writes per frame and joint the error (px at 256 px scale) and
+// visibility, tracked vs true, and an overlay PNG per frame (truth green,
+// tracked magenta; hidden joints as hollow squares).
+struct TrackDiag {
+  int perturb = 0;
+  std::string dumpDir;
+};
+
 CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs::path& tmp, bool onlyTrack,
-                    TrackerMode mode, bool perJoint, const TrackOptions& trackBase) {
+                    TrackerMode mode, bool perJoint, const TrackOptions& trackBase, const TrackDiag& diag = {}) {
   CaseScore cs;
   cs.kind = synthKindName(kind);
   cs.seed = seed;
@@ -140,6 +151,17 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
     return cs;
   }
 
+  if (onlyTrack && diag.perturb > 0) {
+    for (std::size_t f = 0; f < frames.size(); ++f) {
+      cv::Mat noise(frames[f].size(), CV_16SC3);
+      cv::RNG rng(seed * 1000003ULL + f * 7919ULL + 17);
+      rng.fill(noise, cv::RNG::UNIFORM, cv::Scalar::all(-diag.perturb), cv::Scalar::all(diag.perturb + 1));
+      cv::Mat f16;
+      frames[f].convertTo(f16, CV_16SC3);
+      f16 += noise;
+      f16.convertTo(frames[f], CV_8UC3);
+    }
+  }
   if (onlyTrack) {
     TrackOptions to = trackBase;
     to.mode = mode;
@@ -171,6 +193,33 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
           far += c.tracks.visible[f][j] && k * (tr.positions[f].row(j) - c.tracks.positions[f].row(j)).norm() > 8;
         }
         std::fprintf(stderr, "    joint %-12s fh %2d fv %2d far %2d\n", c.tracks.joints[j].c_str(), h, v, far);
+      }
+    }
+    if (!diag.dumpDir.empty()) {
+      fs::path d = fs::path(diag.dumpDir) / (cs.kind + "_" + std::to_string(seed));
+      fs::create_directories(d);
+      {
+        std::ofstream st(d / "steps.csv");
+        st << "frame,live,agreeing,redetected\n";
+        SkeletonTracker tk(c.videoSkeleton, frames[0], c.frameMask, to);
+        for (int f = 1; f < c.frames; ++f) {
+          TrackStep s = tk.step(frames[f]);
+          st << f << "," << s.livePoints << "," << s.agreeingPoints << "," << int(s.redetected) << "\n";
+        }
+      }
+      std::ofstream csv(d / "errors.csv");
+      const double k = 256.0 / std::max(c.width, c.height);
+      csv << "frame,joint,name,err256,true_vis,track_vis\n";
+      for (int f = 0; f < c.frames; ++f) {
+        for (int j = 0; j < tr.jointCount(); ++j)
+          csv << f << "," << j << "," << c.tracks.joints[j] << ","
+              << k * (tr.positions[f].row(j) - c.tracks.positions[f].row(j)).norm() << ","
+              << int(c.tracks.visible[f][j]) << "," << int(tr.visible[f][j]) << "\n";
+        cv::Mat o = drawSkeletonOverlay(frames[f], c.tracks.positions[f], c.videoSkeleton.bones, c.tracks.visible[f]);
+        o = drawSkeletonOverlay(o, tr.positions[f], c.videoSkeleton.bones, tr.visible[f], cv::Scalar(255, 0, 255));
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%03d.png", f);
+        writePng((d / name).string(), o);
       }
     }
     a.add("track_false_hidden", n > 0 ? fh / n : 0);
@@ -615,10 +664,19 @@ int main(int argc, char** argv) {
   app.add_flag("--no-cover-visibility", noCover, "With --only-track: visibility by the live fraction only");
   app.add_flag("--no-redetect", noRedetect, "With --only-track: no whole-skeleton re-detection");
   app.add_option("--tracker", tracker, "Tracker preset for --only-track: fast or best");
+  TrackDiag diag;
+  app.add_option("--perturb", diag.perturb, "With --only-track: add uniform noise of +-N grey levels to the decoded frames");
+  app.add_option("--dump", diag.dumpDir, "With --only-track: per-case folder of per-frame joint errors (CSV) and overlays");
+  bool noBoneSearch = false;
+  app.add_flag("--no-bone-search", noBoneSearch, "With --only-track: no articulated bone search");
+  bool noShiftVerify = false;
+  app.add_flag("--no-shift-verify", noShiftVerify, "With --only-track: TrackOptions::coarseShiftVerify off");
   CLI11_PARSE(app, argc, argv);
   trackBase.visibilityByCover = !noCover;
   trackBase.redetect = !noRedetect;
   trackBase.reassign = reassign;
+  trackBase.boneSearch = !noBoneSearch;
+  trackBase.coarseShiftVerify = !noShiftVerify;
 
   fs::path tmp = fs::temp_directory_path() / ("sketchanim_quality_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
@@ -663,7 +721,7 @@ int main(int argc, char** argv) {
   for (SynthKind kind : kindList) {
     for (int s = firstSeed; s < firstSeed + seeds; ++s) {
       CaseScore cs = scoreCase(kind, static_cast<std::uint64_t>(s), maxFrames, tmp, onlyTrack,
-                               trackerModeFromString(tracker), perJoint, trackBase);
+                               trackerModeFromString(tracker), perJoint, trackBase, diag);
       std::fprintf(stderr, "%s seed %d: %s (%.0f s)\n", cs.kind.c_str(), s, cs.error.empty() ? "ok" : cs.error.c_str(),
                    msSince(start) / 1000);
       json cj = {{"kind", cs.kind}, {"seed", s}};

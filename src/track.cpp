@@ -36,6 +36,14 @@
 // dropped by a fit to another bone that they move with (reassign) was
 // neutral (0.835/0.825/0.723) and is off.
 //
+// Session 5: the coarse shift is verified against the flow without it
+// (coarseShiftVerify): seeds 1-10 0.810/0.804/0.706 -> 0.855/0.843/0.745
+// (biped seed 3 0.40 -> 0.77, quadruped 10 0.42 -> 0.94, biped 4 0.57 ->
+// 0.76), seeds 11-20 unchanged (0.850 -> 0.851). Dropped: a distinctiveness
+// test of the coarse match against no motion (cost < 0.6 x; rejected true
+// shifts on flat bodies, quadruped 14 0.90 -> 0.84); a live-point veto on
+// the articulated search (-0.02 to -0.07 on biped 3, quadruped 2, 6).
+//
 // Measured and dropped (synthetic benchmark, 12 cases): a trunk translation +
 // rotation search against frame 0 (slides on flat-coloured trunks: -0.06
 // <delta>avg), the coarse shift in Fast (-0.07), offline smoothing with
@@ -129,6 +137,8 @@ struct SkeletonTracker::Impl {
   std::vector<int> dropped;    // points dropped by the fits this frame
   std::vector<double> sampleRadius;  // per joint, as used for the neighbourhoods
   int redetections = 0;        // re-detections adopted (diagnostic)
+  int lastAgree = 0;           // agreeing live points at the last step (diagnostic)
+  bool lastRedetected = false;  // re-detection adopted at the last step (diagnostic)
   int redetectWait = 1, redetectNext = 0;  // back-off after failed attempts
 
   // Joint neighbourhoods.
@@ -473,8 +483,8 @@ struct SkeletonTracker::Impl {
                 int(std::ceil(y1 - y0)) + 2 * pad + 1);
     tr &= cv::Rect(0, 0, workSize.width, workSize.height);
     if (tr.width < 8 || tr.height < 8) return Vec2::Zero();
-    const int range = int(std::ceil(0.45 * side));  // search +- range around the previous shift
     Vec2 c0 = lastShift;
+    const int range = int(std::ceil(0.45 * side));  // search +- range around the previous shift
     cv::Size ts(std::max(4, int(std::lround(tr.width / f))), std::max(4, int(std::lround(tr.height / f))));
     cv::Mat tmpl;
     cv::resize(prevGray(tr), tmpl, ts, 0, 0, cv::INTER_AREA);
@@ -554,28 +564,54 @@ struct SkeletonTracker::Impl {
       if (st1[k] && st2[k] && inside) lkErr[k] = std::hypot(back[k].x - from[k].x, back[k].y - from[k].y);
     }
     if (opt.mode == TrackerMode::Best) {
-      // DIS dense flow, forward and backward, on the region of the character.
+      // DIS dense flow, forward and backward, on the region of the character,
+      // the current frame taken shifted by sh (the coarse shift).
       cv::Rect roi = workRoi();
-      cv::Mat a = prevGray(roi).clone(), c;
-      cv::getRectSubPix(gray, roi.size(),
-                        cv::Point2f(roi.x + shift.x + 0.5f * (roi.width - 1), roi.y + shift.y + 0.5f * (roi.height - 1)), c);
-      cv::Mat fwd, bwd;
-      dis->calc(a, c, fwd);
-      dis->calc(c, a, bwd);
+      cv::Mat a = prevGray(roi).clone();
       const float ox = float(roi.x), oy = float(roi.y);
-      for (size_t k = 0; k < ids.size(); ++k) {
-        int i = ids[k];
-        float x = cur[i].x - ox, y = cur[i].y - oy;
-        cv::Vec2f f = sampleFlow(fwd, x, y);
-        float qx = x + f[0], qy = y + f[1];
-        cv::Vec2f g = sampleFlow(bwd, qx, qy);
-        float err = std::hypot(qx + g[0] - x, qy + g[1] - y);
-        bool inside = qx >= 0 && qy >= 0 && qx < roi.width && qy < roi.height;
-        if (inside && err < lkErr[k]) {
-          lkErr[k] = err;
-          to[k] = cv::Point2f(qx + ox, qy + oy) + shift;
+      auto dense = [&](cv::Point2f sh, std::vector<cv::Point2f>& dst, std::vector<float>& err) {
+        cv::Mat c, fwd, bwd;
+        cv::getRectSubPix(gray, roi.size(),
+                          cv::Point2f(roi.x + sh.x + 0.5f * (roi.width - 1), roi.y + sh.y + 0.5f * (roi.height - 1)), c);
+        dis->calc(a, c, fwd);
+        dis->calc(c, a, bwd);
+        int n = 0;  // points passing the check whose grey value is kept (within 8 levels)
+        for (size_t k = 0; k < ids.size(); ++k) {
+          int i = ids[k];
+          float x = cur[i].x - ox, y = cur[i].y - oy;
+          cv::Vec2f f = sampleFlow(fwd, x, y);
+          float qx = x + f[0], qy = y + f[1];
+          cv::Vec2f g = sampleFlow(bwd, qx, qy);
+          float e = std::hypot(qx + g[0] - x, qy + g[1] - y);
+          bool inside = qx >= 0 && qy >= 0 && qx < roi.width && qy < roi.height;
+          if (inside && e < err[k]) {
+            err[k] = e;
+            dst[k] = cv::Point2f(qx + ox, qy + oy) + sh;
+          }
+          if (inside && e <= fbThr &&
+              std::abs(sampleGray(gray, dst[k].x, dst[k].y) - sampleGray(prevGray, cur[i].x, cur[i].y)) < 8.f)
+            ++n;
+        }
+        return n;
+      };
+      std::vector<float> err1 = lkErr;
+      int n1 = dense(shift, to, err1);
+      if (opt.coarseShiftVerify && (shift.x != 0.f || shift.y != 0.f)) {
+        // The shift is kept unless the flow without it explains clearly more
+        // points, and most of them (flat colours: the coarse match ties
+        // anywhere, and a shift picked by the noise lost every point; a
+        // character that left the region, e.g. a teleport, is explained by
+        // neither, the shift is kept and the loss goes to re-detection).
+        std::vector<cv::Point2f> to0 = from;
+        std::vector<float> err0 = lkErr;
+        int n0 = dense(cv::Point2f(0.f, 0.f), to0, err0);
+        if (n1 < opt.coarseShiftVerifyRatio * n0 && n0 >= 0.5 * double(ids.size())) {
+          to.swap(to0);
+          err1.swap(err0);
+          lastShift = Vec2::Zero();
         }
       }
+      lkErr.swap(err1);
     }
     for (size_t k = 0; k < ids.size(); ++k) {
       int i = ids[k];
@@ -1006,6 +1042,8 @@ struct SkeletonTracker::Impl {
       st.positions.row(j) = c.transpose();
     }
     st.livePoints = int(std::count(alive.begin(), alive.end(), 1));
+    st.agreeingPoints = lastAgree;
+    st.redetected = lastRedetected;
     return st;
   }
 
@@ -1013,6 +1051,8 @@ struct SkeletonTracker::Impl {
     cv::Mat gray = toWorkGray(bgr);
     if (gray.size() != workSize) throw std::invalid_argument("SkeletonTracker: frame size changed");
     ++frame;
+    lastAgree = 0;
+    lastRedetected = false;
     propagate(gray);
     std::vector<Mat2> prevA = A;
     std::vector<double> frac(J, 0.0);
@@ -1040,10 +1080,12 @@ struct SkeletonTracker::Impl {
       // often as on frame 1: flat colours agree anywhere, lamp seed 5 / plant
       // seed 9 fell from 0.42 / 0.72 to 0.14 / 0.46 <delta>avg.)
       int agree = agreeingPoints(gray, true);
+      lastAgree = agree;
       bool lost = agree < opt.redetectBelow * double(p0.size());
       bool adopted = false;
       if (lost && frame >= redetectNext) {
         adopted = redetect(gray, agree);
+        lastRedetected = adopted;
         // Failed attempts back off (1, 2, 4 .. redetectMaxWait frames): a
         // clip where the points are merely sparse (Fast's LK) does not pay
         // for a search every frame.

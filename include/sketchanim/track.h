@@ -74,6 +74,15 @@ struct TrackOptions {
   /// ... used only when at least this long (input pixels); smaller motions
   /// are left to the flow.
   double coarseShiftMin = 12;
+  /// ... and (coarseShiftVerify) dropped when the flow without it explains
+  /// more than 1/coarseShiftVerifyRatio x as many points (forward-backward
+  /// consistent, grey value within 8 levels of the previous frame's) and at
+  /// least half the live points; DIS runs twice on those frames only. Flat
+  /// colours make the coarse match tie anywhere: without this check a shift
+  /// picked by the noise lost the whole character (biped seed 3: every point
+  /// lost, compounding through the velocity prior).
+  bool coarseShiftVerify = true;
+  double coarseShiftVerifyRatio = 0.9;
   /// Articulated search (both modes): turn each limb bone about its parent
   /// joint over +-boneSearchRange degrees (steps of boneSearchStep), scored by
   /// the frame-0 grey values of its points (mean absolute difference,
@@ -154,6 +163,8 @@ struct TrackStep {
   Eigen::MatrixX2d positions;  ///< #J by 2 joint positions (x, y), input-frame pixels
   std::vector<bool> visible;   ///< #J flags
   int livePoints = 0;          ///< tracked points currently alive (diagnostic)
+  int agreeingPoints = 0;      ///< live points agreeing with frame 0's grey values (diagnostic; Best)
+  bool redetected = false;     ///< the whole-skeleton re-detection was adopted this frame (diagnostic)
 };
 
 /// Stateful tracker, fed frame by frame. Frame 0 is given to the constructor
