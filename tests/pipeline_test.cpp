@@ -145,13 +145,18 @@ TEST(Pipeline, AFailingSinkStopsTheRunCleanly) {
   EXPECT_EQ(seen, 3);
 }
 
-TEST(Pipeline, TrackCommandWritesTheTrackedSkeletonVideo) {
-  auto dir = sketchanim::testing::freshTempDir();
-  SynthCase c = smallCase();
+// The case's video skeleton as dir/k.json and its frames as a folder dir/video.
+static void writeSkeletonAndFrames(const SynthCase& c, const fs::path& dir) {
   writeSkeleton((dir / "k.json").string(), c.videoSkeleton);
   fs::create_directories(dir / "video");
   std::vector<cv::Mat> frames = framesOf(c);
   for (int f = 0; f < c.frames; ++f) writePng((dir / "video" / ("f" + std::to_string(f) + ".png")).string(), frames[f]);
+}
+
+TEST(Pipeline, TrackCommandWritesTheTrackedSkeletonVideo) {
+  auto dir = sketchanim::testing::freshTempDir();
+  SynthCase c = smallCase();
+  writeSkeletonAndFrames(c, dir);
   auto r = sketchanim::testing::runCli({"track", "--video", (dir / "video").string(), "--skeleton",
                                         (dir / "k.json").string(), "--out", (dir / "t.json").string(), "--tracker",
                                         "fast", "--debug", (dir / "debug" / "sub").string()});
@@ -170,10 +175,7 @@ TEST(Pipeline, AnimateCommandWritesOutputsReportAndDebug) {
   auto dir = sketchanim::testing::freshTempDir();
   SynthCase c = smallCase();
   writePng((dir / "sketch.png").string(), c.sketch);
-  writeSkeleton((dir / "k.json").string(), c.videoSkeleton);
-  fs::create_directories(dir / "video");
-  std::vector<cv::Mat> frames = framesOf(c);
-  for (int f = 0; f < c.frames; ++f) writePng((dir / "video" / ("f" + std::to_string(f) + ".png")).string(), frames[f]);
+  writeSkeletonAndFrames(c, dir);
   auto r = sketchanim::testing::runCli({"animate", "--sketch", (dir / "sketch.png").string(), "--video",
                                         (dir / "video").string(), "--skeleton", (dir / "k.json").string(), "--out",
                                         (dir / "out.gif").string(), "--size", "128", "--report",

@@ -260,11 +260,10 @@ TEST_P(TrackModes, LimbTurningFasterThanTheFlow) {
 INSTANTIATE_TEST_SUITE_P(Modes, TrackModes, ::testing::Values(TrackerMode::Best, TrackerMode::Fast),
                          [](const auto& info) { return std::string(trackerModeName(info.param)); });
 
-TEST(TrackBest, JumpFasterThanTheFlow) {
-  // The whole character moves 24 px a frame (a jump), then stops.
-  Character c = makeCharacter();
-  c.size = cv::Size(220, 300);
-  c.bg = cv::Mat(c.size, CV_8UC3, cv::Scalar(235, 235, 235));
+// The character in its frame-0 place on a larger frame with background bg.
+void enlarge(Character& c, const cv::Size& size, const cv::Mat& bg) {
+  c.size = size;
+  c.bg = bg;
   for (Layer* l : {&c.body, &c.arm}) {
     cv::Mat col = texture(c.size, l == &c.body ? 7 : 11), m = cv::Mat::zeros(c.size, CV_8UC1);
     l->mask.copyTo(m(cv::Rect(0, 0, 160, 160)));
@@ -275,6 +274,12 @@ TEST(TrackBest, JumpFasterThanTheFlow) {
   cv::bitwise_or(c.body.mask, c.arm.mask, c.mask0);
   c.skel.imageWidth = c.size.width;
   c.skel.imageHeight = c.size.height;
+}
+
+TEST(TrackBest, JumpFasterThanTheFlow) {
+  // The whole character moves 24 px a frame (a jump), then stops.
+  Character c = makeCharacter();
+  enlarge(c, cv::Size(220, 300), cv::Mat(cv::Size(220, 300), CV_8UC3, cv::Scalar(235, 235, 235)));
   std::vector<cv::Mat> frames;
   std::vector<Eigen::MatrixX2d> truth;
   for (int f = 0; f < 10; ++f) {
@@ -298,18 +303,7 @@ TEST_P(TrackModes, LostAfterATeleportAndReDetected) {
   // textured background, then stays: the whole-skeleton re-detection has to
   // find it again; without it the track stays lost.
   Character c = makeCharacter();
-  c.size = cv::Size(360, 320);
-  c.bg = texture(c.size, 31, 3.0);
-  for (Layer* l : {&c.body, &c.arm}) {
-    cv::Mat col = texture(c.size, l == &c.body ? 7 : 11), m = cv::Mat::zeros(c.size, CV_8UC1);
-    l->mask.copyTo(m(cv::Rect(0, 0, 160, 160)));
-    l->colour = col;
-    l->mask = m;
-  }
-  c.mask0 = cv::Mat::zeros(c.size, CV_8UC1);
-  cv::bitwise_or(c.body.mask, c.arm.mask, c.mask0);
-  c.skel.imageWidth = c.size.width;
-  c.skel.imageHeight = c.size.height;
+  enlarge(c, cv::Size(360, 320), texture(cv::Size(360, 320), 31, 3.0));
   std::vector<cv::Mat> frames;
   std::vector<Eigen::MatrixX2d> truth;
   for (int f = 0; f < 10; ++f) {
