@@ -459,7 +459,7 @@ void printJointStats(const std::map<std::string, JointStats>& perJoint) {
   }
 }
 
-void realMapOnly(const fs::path& root) {
+void realMapOnly(const fs::path& root, const std::string& pictures = "") {
   std::printf("\n| real case | mapping error mean / max %% | ms |\n|---|---|---|\n");
   std::vector<fs::path> dirs;
   for (auto& e : fs::directory_iterator(root / "cases"))
@@ -494,6 +494,10 @@ void realMapOnly(const fs::path& root) {
     if (m.status == MappingStatus::Failed) continue;
     JointError je = skeletonMappingError(ks.joints, m.mapped.joints, sketchMask);
     const double diag = maskBoxDiagonal(sketchMask);
+    if (!pictures.empty()) {
+      fs::create_directories(pictures);
+      mapPicture(fs::path(pictures) / ("real_" + d.filename().string() + ".png"), fm, kv, sketchMask, ks, m, boundaryPolygon(fm));
+    }
     std::printf("| %s (%s) | %s / %s | %.1f |\n", d.filename().c_str(), from.c_str(), fmt(je.meanPercent, 2).c_str(),
                 fmt(je.maxPercent, 2).c_str(), ms);
     std::fprintf(stderr, "  %s per joint:", d.filename().c_str());
@@ -654,7 +658,7 @@ int main(int argc, char** argv) {
   std::string mapPictures;
   bool mapVerbose = false;
   app.add_flag("--map-verbose", mapVerbose, "With --only-map: the protrusions and the leaves' assignment per case on stderr");
-  app.add_option("--map-pictures", mapPictures, "With --only-map: write a picture per case into this folder");
+  app.add_option("--map-pictures", mapPictures, "With --only-map: write a picture per case (and per --real case) into this folder");
   app.add_flag("--only-map", onlyMap, "Score the mapping stage only (seconds; per-case lines on stderr, per-joint table; --real: mapping only)");
   app.add_flag("--only-track", onlyTrack, "Score the tracking stage only (faster; per-case lines on stderr)");
   app.add_flag("--per-joint", perJoint, "With --only-track: per-joint visibility and distance errors on stderr");
@@ -707,7 +711,7 @@ int main(int argc, char** argv) {
       all.merge(a);
     }
     printJointStats(pj);
-    if (!real.empty()) realMapOnly(real);
+    if (!real.empty()) realMapOnly(real, mapPictures);
     fs::remove_all(tmp);
     if (!jsonPath.empty()) {
       std::ofstream f(jsonPath);

@@ -349,7 +349,13 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
       inLimb(l, p) = distanceToLimb(pr, leaf) <= o.limbKeepWidths * pr.halfWidth;
       costShared(l, p) = lr > std::log(o.limbMaxLengthRatio) ? std::numeric_limits<double>::infinity()
                                                               : (leaf - pr.leaf).norm() / diag + o.limbLengthWeight * lr;
-      cost(l, p) = inLimb(l, p) ? 0.0 : costShared(l, p);
+      // In its limb: nearly free, ties going to the nearer protrusion (two
+      // ankles that MVC put in one of two close legs; biped seed 20 9.55 ->
+      // 8.70 mean, nothing else changes beyond 0.1). A width term (the
+      // protrusion's half-width against the video leaf's depth) was tried and
+      // dropped: no synthetic case changed at weight 0.1, and at weight 0.3
+      // or without its 1.5x free band biped seed 10's ankle went 8 -> 32 %.
+      cost(l, p) = inLimb(l, p) ? o.limbKeepWeight * (leaf - pr.leaf).norm() / diag : costShared(l, p);
     }
   // Limbs that may share a protrusion (a pair of legs): as many joints, at
   // least two (hip and ankle; single bones stuck in one blob, like branches
@@ -430,6 +436,54 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
   for (int l = 0; l < nL; ++l) ord0[l] = l;
   Match bestMatch;
   assign(ord0, bestMatch);
+  // Two sibling limbs whose video chains cross (legs crossing in a walking
+  // side view) but which went to two separate protrusions of B_s: the
+  // cyclic order and MVC follow the crossed leaves, so each limb would run
+  // from its first joint (hip) across to the other side's protrusion. Which
+  // limb is which follows the first joints instead: the pair swaps
+  // protrusions when the segments from the MVC first joints to their
+  // protrusions' leaves cross. (Swapping when that brings the first joints
+  // nearer the protrusions' saddles was worse: side views have the hips
+  // nearly on top of each other, biped seeds 1-10 2.93/7.70 -> 3.32/8.58.)
+  // Measured: biped seeds 21-30 4.88/13.09 -> 3.04/9.30 mean / max % (seeds
+  // 21, 26, 27, 29: ankles 14-23 % -> 5-9 %); seeds 1-20 and the real cases
+  // unchanged.
+  if (o.limbUncross) {
+    const auto cr = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
+    // Segments p0-p1 and q0-q1 cross (inside both).
+    const auto cross = [&](const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, const Eigen::Vector2d& q0, const Eigen::Vector2d& q1) {
+      const Eigen::Vector2d r = p1 - p0, t = q1 - q0;
+      const double den = cr(r, t);
+      if (std::abs(den) < 1e-12) return false;
+      const double u = cr(q0 - p0, t) / den, w = cr(q0 - p0, r) / den;
+      return u > 0 && u < 1 && w > 0 && w < 1;
+    };
+    const auto videoChainsCross = [&](int a, int b) {
+      std::vector<int> ca = chains[a], cb = chains[b];
+      ca.insert(ca.begin(), bases[a]);
+      cb.insert(cb.begin(), bases[b]);
+      for (size_t i = 1; i < ca.size(); ++i)
+        for (size_t k = 1; k < cb.size(); ++k)
+          if (!(i == 1 && k == 1) &&  // both start at the base joint
+              cross(video.joints.row(ca[i - 1]).transpose(), video.joints.row(ca[i]).transpose(), video.joints.row(cb[k - 1]).transpose(),
+                    video.joints.row(cb[k]).transpose()))
+            return true;
+      return false;
+    };
+    for (int a = 0; a < nL; ++a)
+      for (int b = a + 1; b < nL; ++b) {
+        const int pa = bestMatch.protrusion[a], pb = bestMatch.protrusion[b];
+        if (pa < 0 || pb < 0 || pa == pb || bases[a] != bases[b] || chains[a].size() < 2 || chains[b].size() < 2) continue;
+        if (!videoChainsCross(a, b)) continue;
+        // The MVC first joints to the protrusions' leaves: crossing segments
+        // say the assignment crosses the limbs over.
+        const Eigen::Vector2d ha = joints.row(chains[a][0]).transpose(), hb = joints.row(chains[b][0]).transpose();
+        if (cross(ha, res.protrusions[pa].leaf, hb, res.protrusions[pb].leaf)) {
+          std::swap(bestMatch.protrusion[a], bestMatch.protrusion[b]);
+          inLimb(a, pb) = inLimb(b, pa) = false;
+        }
+      }
+  }
   // Two limbs sharing a protrusion take the sides their first joints (hips)
   // have in the MVC mapping along the tip's tangent; the leaves' cyclic
   // order says less when the video's legs cross. When the hips are within a
@@ -451,6 +505,64 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
     const double dl = (joints.row(leaves[l]) - joints.row(leaves[l2])).dot(t.transpose());
     if (std::abs(d) > 0.25 * pr.sectionHalfWidth ? d > 0 : dl > 0) bestMatch.side[l] = 1, bestMatch.side[l2] = -1;
   }
+  // A limb of at least three joints (shoulder, elbow, wrist) that got no
+  // protrusion is drawn against the body (an arm hanging fused to the
+  // torso): MVC, following B_v where the video limb sticks out, scatters its
+  // joints across the body. Its first joint keeps its MVC place; the others
+  // go along B_s from the first joint's nearest boundary point, away from
+  // the base joint (of the two ways along B_s, the one that has moved
+  // farther from it a quarter of the limb's length on), at the video bone
+  // lengths times the size ratio (or scaled to a placed sibling limb's
+  // sketch length), a limb half-width inside (the smaller of the lower
+  // quartile of the protrusions' half-widths and the video leaf's depth
+  // times the size ratio). Measured (mean / max %, biped): seeds 21-30
+  // 3.04/9.30 -> 2.81/7.38 with the video lengths (seed 28 wrist 25 -> 15,
+  // seed 29 18 -> 9), -> 2.70/6.84 with the sibling's length; seeds 1-10
+  // 2.93/7.70 -> 2.85/6.84 (seed 10 wrist 17 -> 8).
+  const auto placeFused = [&](int l) {
+    const std::vector<int>& chain = chains[l];
+    const int nb = static_cast<int>(bs.rows());
+    const Eigen::Vector2d first = joints.row(chain[0]).transpose(), base = joints.row(bases[l]).transpose();
+    const BoundaryPoint bp = closestBoundaryPoint(bs, first);
+    std::vector<double> along(chain.size(), 0.0);  // arc from the first joint
+    for (size_t m = 1; m < chain.size(); ++m)
+      along[m] = along[m - 1] + scale * (video.joints.row(chain[m]) - video.joints.row(chain[m - 1])).norm();
+    // A sibling limb placed in a protrusion (the other arm) gives the
+    // sketch's own limb length.
+    for (int s2 = 0; s2 < nL; ++s2) {
+      if (s2 == l || bestMatch.protrusion[s2] < 0 || bases[s2] != bases[l] || chains[s2].size() != chain.size()) continue;
+      double len = 0;
+      for (size_t m = 1; m < chain.size(); ++m) len += (joints.row(chains[s2][m]) - joints.row(chains[s2][m - 1])).norm();
+      if (len > 0 && along.back() > 0 && o.limbFusedSiblingLength)
+        for (double& a : along) a *= len / along.back();
+      break;
+    }
+    const double half = std::min(sketchLimbWidth, scale * leafDepth[l]);
+    // Walk B_s from bp by arc length a in direction dir (+1: increasing index).
+    const auto walk = [&](int dir, double a) -> std::pair<Eigen::Vector2d, Eigen::Vector2d> {
+      int i = dir > 0 ? (bp.edge + 1) % nb : bp.edge;
+      Eigen::Vector2d cur = bp.point;
+      for (int steps = 0; steps < nb; ++steps) {
+        const Eigen::Vector2d nxt = bs.row(i).transpose();
+        const double l2 = (nxt - cur).norm();
+        if (l2 >= a && l2 > 0) return {cur + (a / l2) * (nxt - cur), (nxt - cur) / l2};
+        a -= l2;
+        cur = nxt;
+        i = (i + dir + nb) % nb;
+      }
+      return {cur, Eigen::Vector2d(1, 0)};
+    };
+    const double probe = 0.25 * along.back();
+    const int dir = (walk(1, probe).first - base).norm() >= (walk(-1, probe).first - base).norm() ? 1 : -1;
+    for (size_t m = 1; m < chain.size(); ++m) {
+      const auto [b, t] = walk(dir, along[m]);
+      Eigen::Vector2d nrm(-t.y(), t.x());
+      if (!insidePolygon(bs, b + half * nrm)) nrm = -nrm;
+      Eigen::Vector2d x = b + half * nrm;
+      if (!insidePolygon(bs, x)) x = moveInside(bs, x, MoveInsideOptions{}).point;  // thinner than a limb here
+      joints.row(chain[m]) = x.transpose();
+    }
+  };
   for (int l = 0; l < nL; ++l) {
     const int pi = bestMatch.protrusion[l];
     if (pi < 0) continue;
@@ -543,6 +655,9 @@ void placeLimbs(const Skeleton& video, const Eigen::MatrixX2d& bv, const Eigen::
     for (int m = 1; m < kf - 1; ++m)
       joints.row(full[m]) = alongPath(p.path, arcAnchor * fromLeaf[m] / fromLeaf[0]).transpose();
   }
+  if (o.limbFusedAlongSide)
+    for (int l = 0; l < nL; ++l)
+      if (bestMatch.protrusion[l] < 0 && chains[l].size() >= 3) placeFused(l);
 }
 
 }  // namespace

@@ -420,3 +420,70 @@ TEST(Mapping, ProtrusionCrossSectionSpansBothFusedLegs) {
   EXPECT_NEAR(fusedMax, 45.0, 6.0);
   EXPECT_NEAR(apartMax, 17.5, 4.0);
 }
+
+TEST(Mapping, CrossedVideoLegsTakeTheirHipsSidesInSeparateSketchLegs) {
+  // The video's legs cross (l_hip on the left, l_knee and l_ankle in the
+  // right leg); the sketch's two legs are drawn apart. MVC and the cyclic
+  // order follow the ankles, which would run each leg from its hip across to
+  // the other side; each leg goes to its hip's side instead.
+  const Eigen::MatrixX2d bv = twoLegs();
+  Eigen::MatrixX2d bs = bv;
+  for (int i = 0; i < bs.rows(); ++i) bs.row(i) = stretch(bv.row(i).transpose()).transpose();
+  Skeleton k = legSkeleton();
+  k.joints.row(2) << 140, 215;  // l_hip
+  k.joints.row(3) << 175, 290;  // l_knee (right leg)
+  k.joints.row(4) << 178, 335;  // l_ankle (right leg)
+  k.joints.row(5) << 160, 215;  // r_hip
+  k.joints.row(6) << 125, 290;  // r_knee (left leg)
+  k.joints.row(7) << 122, 335;  // r_ankle (left leg)
+  const MappingResult r = mapSkeletonToSketch(k, bv, bs);
+  ASSERT_NE(r.status, MappingStatus::Failed) << r.message;
+  ASSERT_GE(r.leafProtrusion[4], 0);
+  ASSERT_GE(r.leafProtrusion[7], 0);
+  EXPECT_NE(r.leafProtrusion[4], r.leafProtrusion[7]);
+  const double mid = stretch({150, 0}).x();
+  EXPECT_LT(r.mapped.joints(4, 0), mid - 20);  // l_ankle in the left leg
+  EXPECT_GT(r.mapped.joints(7, 0), mid + 20);  // r_ankle in the right leg
+  EXPECT_LT(r.mapped.joints(3, 0), mid);       // and the knees with them
+  EXPECT_GT(r.mapped.joints(6, 0), mid);
+  for (int j = 0; j < 8; ++j) EXPECT_TRUE(insidePolygon(bs, r.mapped.joints.row(j).transpose())) << j;
+  // Off: the ankles stay where MVC put them, crossed over.
+  MappingOptions o;
+  o.limbUncross = false;
+  const MappingResult n = mapSkeletonToSketch(k, bv, bs, o);
+  EXPECT_GT(n.mapped.joints(4, 0), mid + 20);
+  // Legs that do not cross in the video are left alone.
+  const Skeleton straight = legSkeleton();
+  const MappingResult s0 = mapSkeletonToSketch(straight, bv, bs, o), s1 = mapSkeletonToSketch(straight, bv, bs);
+  EXPECT_LT((s0.mapped.joints - s1.mapped.joints).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(Mapping, ArmFusedToTheSketchBodyHangsAlongItsSide) {
+  // The video's arm sticks out (bodyWithArm); the sketch has no arm
+  // (bodyWithBump): it is drawn against the body. MVC squeezes the arm onto
+  // the body's edge at shoulder height; instead the elbow and hand go down
+  // along the right side, an arm's half-width inside, at the video lengths.
+  const Eigen::MatrixX2d bv = bodyWithArm(), bs = bodyWithBump();
+  Skeleton k;
+  k.names = {"head", "neck", "pelvis", "shoulder", "elbow", "hand"};
+  k.joints.resize(6, 2);
+  k.joints << 150, 85, 150, 110, 150, 260, 185, 125, 240, 125, 285, 125;
+  k.bones.resize(5, 2);
+  k.bones << 0, 1, 1, 2, 1, 3, 3, 4, 4, 5;
+  const MappingResult r = mapSkeletonToSketch(k, bv, bs);
+  ASSERT_NE(r.status, MappingStatus::Failed) << r.message;
+  ASSERT_EQ(r.leafProtrusion.size(), 6u);
+  EXPECT_LT(r.leafProtrusion[5], 0);  // no protrusion for the arm
+  // The hand about 100 px (the video arm) down the side from the shoulder.
+  EXPECT_GT(r.mapped.joints(5, 0), 175.0) << r.mapped.joints.row(5);
+  EXPECT_LT(r.mapped.joints(5, 0), 200.0);
+  EXPECT_GT(r.mapped.joints(5, 1), 180.0);
+  EXPECT_GT(r.mapped.joints(4, 1), r.mapped.joints(3, 1) + 20);  // the elbow between
+  EXPECT_LT(r.mapped.joints(4, 1), r.mapped.joints(5, 1) - 20);
+  for (int j = 0; j < 6; ++j) EXPECT_TRUE(insidePolygon(bs, r.mapped.joints.row(j).transpose())) << j;
+  // Off: MVC leaves the hand at shoulder height.
+  MappingOptions o;
+  o.limbFusedAlongSide = false;
+  const MappingResult n = mapSkeletonToSketch(k, bv, bs, o);
+  EXPECT_LT(n.mapped.joints(5, 1), 160.0) << n.mapped.joints.row(5);
+}

@@ -24,7 +24,12 @@
 //     against the body (no protrusion of its own in B_v) while the sketch's
 //     limb sticks out. Two limbs sharing a protrusion each take one half of
 //     its cross-section (left/right by their first joints, the hips, as MVC
-//     put them), their first joints keep their MVC places;
+//     put them), their first joints keep their MVC places. Two sibling limbs
+//     whose video chains cross (legs crossing in a walking side view) in
+//     two separate protrusions take the sides of their first joints (the
+//     hips). A limb of three or more joints left without a protrusion (an
+//     arm drawn against the body) runs from its first joint down along B_s,
+//     a limb half-width inside;
 //  5. pose matching (motion.h matchPose) from the root chosen on K_v
 //     (skeleton.h chooseRoot; the sketch root is the same joint).
 //
@@ -75,8 +80,11 @@ struct MappingOptions {
   double limbLengthWeight = 0.1;
   /// A leaf that MVC already put within this many half-widths of a
   /// protrusion's medial path (the limb part, tip to saddle) is in that limb:
-  /// assigning it there costs 0 and its limb keeps the MVC joints.
+  /// assigning it there costs little (below) and its limb keeps the MVC joints.
   double limbKeepWidths = 2.0;
+  /// ... costs the distance from the MVC leaf to the protrusion's leaf (fraction of
+  /// the diagonal) times this instead of 0 (ties between nearby protrusions).
+  double limbKeepWeight = 0.1;
   /// A placed limb's first joint (shoulder, hip) moves along the medial path
   /// too (true), or keeps its MVC place (false).
   bool limbMoveFirst = true;
@@ -87,6 +95,18 @@ struct MappingOptions {
   double limbSnapWidths = 0.5;
   /// ... also for two limbs sharing a protrusion.
   bool limbShareMoveFirst = false;
+  /// Two sibling limbs whose video chains cross each other, assigned to two
+  /// separate protrusions, swap them when the segments from their MVC first
+  /// joints to the protrusions' leaves cross (legs crossing in the video,
+  /// drawn apart in the sketch); the swapped limbs are then placed.
+  bool limbUncross = true;
+  /// A limb of three or more joints left without a protrusion (drawn fused
+  /// to the body) goes along B_s from its first joint, away from its base
+  /// joint, a limb half-width inside (true), or keeps its MVC joints.
+  bool limbFusedAlongSide = true;
+  /// ... over the length of its placed sibling limb (the other arm), when
+  /// there is one, rather than the video's times the size ratio.
+  bool limbFusedSiblingLength = true;
   /// The limbs' cyclic order: leafCycle with this reach.
   double limbOrderReach = 0.35;
   /// Two sibling limbs (same base joint, next to each other in the cycle, as
