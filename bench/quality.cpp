@@ -675,12 +675,16 @@ int main(int argc, char** argv) {
   app.add_flag("--no-bone-search", noBoneSearch, "With --only-track: no articulated bone search");
   bool noShiftVerify = false;
   app.add_flag("--no-shift-verify", noShiftVerify, "With --only-track: TrackOptions::coarseShiftVerify off");
+  bool noRegion = false;
+  app.add_flag("--no-region-visibility", noRegion,
+               "With --only-track: TrackOptions::visibilityByRegion off (each point shows its nearest bone)");
   CLI11_PARSE(app, argc, argv);
   trackBase.visibilityByCover = !noCover;
   trackBase.redetect = !noRedetect;
   trackBase.reassign = reassign;
   trackBase.boneSearch = !noBoneSearch;
   trackBase.coarseShiftVerify = !noShiftVerify;
+  trackBase.visibilityByRegion = !noRegion;
 
   fs::path tmp = fs::temp_directory_path() / ("sketchanim_quality_" + std::to_string(::getpid()));
   fs::create_directories(tmp);

@@ -22,7 +22,9 @@
 //  6. visibility from what covers each joint now (decideVisibility): live
 //     points near the joint's position that belong to other bones, with few
 //     of its own bones' points left, hide it (as the synthetic truth: a joint
-//     is hidden when a part that does not own it is on top);
+//     is hidden when a part that does not own it is on top); the bone a point
+//     belongs to here is the part it shows in frame 0's regions
+//     (ownerByRegion: a limb drawn over its parent owns its pixels);
 //  7. when few live points agree with frame 0 (tracking lost), the whole
 //     frame-0 character is searched over the frame with rotation (redetect)
 //     and adopted when it re-matches clearly more points.
@@ -43,6 +45,31 @@
 // test of the coarse match against no motion (cost < 0.6 x; rejected true
 // shifts on flat bodies, quadruped 14 0.90 -> 0.84); a live-point veto on
 // the articulated search (-0.02 to -0.07 on biped 3, quadruped 2, 6).
+//
+// Session 6 (issue 10, OA): which part a point shows, for visibility, from
+// frame 0's regions (ownerByRegion): frame 0 cut at colour edges (Canny 30/60,
+// dilated), each region's main bone = the bone with the most length in it; a
+// point whose nearest bone has < 0.5 x that length in its region shows the
+// main bone's part, unless the main bone is an ancestor or a sibling of its
+// bone (the torso keeps the short bones hanging off it). Seeds 1-10
+// <delta>avg/OA/AJ 0.855/0.843/0.745 -> 0.855/0.848/0.749 (biped OA 0.829 ->
+// 0.835, quadruped 0.767 -> 0.776, inanimate 0.933 unchanged); seeds 11-20
+// 0.851/0.833/0.727 -> 0.851/0.836/0.732 (biped 0.816 -> 0.822, quadruped
+// 0.808 -> 0.810). Quadruped false-visible 1031 -> 954 (hips 223 -> 159);
+// the withers (226) and the far shoulder (459) stay: the joint sits on the
+// near leg's outline at a three-part junction, or the cap is lost to motion
+// blur, and no region tells. Dropped: motion ownership (a point's owner is the
+// bone whose similarity explains its track best, time-averaged): neutral
+// (quadruped fv 1031 -> 1028; flat-coloured leg tops move with the torso in
+// the flow and the re-match); regions from a Sobel threshold (fragmented,
+// withers points on edges, rl_hip 0 -> 167 false hidden, OA 0.767 -> 0.754);
+// undilated Canny (leaks: one region); no ancestor rule (torso points of the
+// far hip's short bone went to the torso bone: rl_hip false hidden); only
+// the ancestor rule, no sibling rule (seeds 1-10 0.848, 11-20 0.834: biped
+// l_shoulder false hidden 61 -> 171 with the root at the neck); edge
+// threshold 35 / 100 / 150 instead of 60 (quadruped OA 0.780 / 0.790 /
+// 0.790, but at 100 biped OA 0.828 -> 0.816); an edge point taking the nearest
+// region within 1 px instead of 3 (quadruped OA 0.773; 5 px: same as 3).
 //
 // Measured and dropped (synthetic benchmark, 12 cases): a trunk translation +
 // rotation search against frame 0 (slides on flat-coloured trunks: -0.06
@@ -130,6 +157,7 @@ struct SkeletonTracker::Impl {
   std::vector<unsigned char> alive;
   std::vector<float> quality;  // flow reliability in (0, 1]
   std::vector<int> bone;
+  std::vector<int> visBone;    // the bone whose part the point shows (visibility; see ownerByRegion)
   std::vector<float> boneT;    // projection parameter along the bone, 0 at bones(b,0)
   std::vector<float> texture;  // texture weight from frame 0
   std::vector<int> homeJoint;  // nearest joint whose neighbourhood holds the point
@@ -208,6 +236,102 @@ struct SkeletonTracker::Impl {
     for (auto it = tree.order.rbegin(); it != tree.order.rend(); ++it)
       if (tree.parent[*it] >= 0) subtreeSize[tree.parent[*it]] += subtreeSize[*it];
     samplePoints(mask0);
+    visBone = bone;
+    if (opt.visibilityByRegion) ownerByRegion(frame0, mask0);
+  }
+
+  /// Which part each point shows, for visibility: frame 0 (work size,
+  /// inside the mask) is cut into regions at colour edges (Canny, closed by
+  /// a 3x3 dilation); each region's main bone is the bone with the most
+  /// length inside it. A point whose nearest bone has much less length
+  /// inside its region than the main bone (a short bone, or the end of a
+  /// parent bone, under a limb drawn over its parent: withers -> near
+  /// shoulder under the near leg) shows the main bone's part, unless the
+  /// main bone is an ancestor or a sibling of its bone (the torso's region
+  /// keeps the short bones hanging off it: the torso owns the shoulders).
+  /// Points on an edge take the nearest region within 3 px. Regions no bone
+  /// crosses (texture) and regions where another long bone competes (edges
+  /// too weak, parts merged) leave the nearest bone.
+  void ownerByRegion(const cv::Mat& frame0, const cv::Mat& mask) {
+    visBone = bone;
+    cv::Mat col;
+    if (scale != 1.0) cv::resize(frame0, col, workSize, 0, 0, cv::INTER_AREA);
+    else col = frame0;
+    cv::Mat edges, flat;
+    cv::Canny(col, edges, opt.regionEdge * 0.5, opt.regionEdge, 3, true);
+    cv::dilate(edges, edges, cv::Mat());
+    cv::bitwise_not(edges, flat);
+    if (!mask.empty()) {
+      cv::Mat m = mask;
+      if (scale != 1.0) cv::resize(mask, m, workSize, 0, 0, cv::INTER_NEAREST);
+      flat &= m > 127;
+    }
+    cv::Mat labels;
+    int n = cv::connectedComponents(flat, labels, 4, CV_32S);
+    if (n <= 1) return;
+    const int B = skel.boneCount();
+    // Length (work pixels) of each bone inside each region, sampled every half pixel.
+    std::vector<std::vector<std::pair<int, double>>> inside(B);  // (label, length), sparse
+    auto insideLen = [&](int k, int l) {
+      for (auto& [ll, len] : inside[k])
+        if (ll == l) return len;
+      return 0.0;
+    };
+    for (int k = 0; k < B; ++k) {
+      Vec2 a = j0[skel.bones(k, 0)], c = j0[skel.bones(k, 1)];
+      double L = (c - a).norm();
+      int steps = std::max(1, int(std::ceil(2 * L)));
+      for (int s = 0; s <= steps; ++s) {
+        Vec2 q = a + (c - a) * (double(s) / steps);
+        int x = int(std::floor(q.x())), y = int(std::floor(q.y()));
+        if (x < 0 || y < 0 || x >= workSize.width || y >= workSize.height) continue;
+        int l = labels.at<int>(y, x);
+        if (l <= 0) continue;
+        double w = L / (steps + 1);
+        bool found = false;
+        for (auto& [ll, len] : inside[k])
+          if (ll == l) len += w, found = true;
+        if (!found) inside[k].emplace_back(l, w);
+      }
+    }
+    std::vector<int> mainBone(n, -1);
+    std::vector<double> mainLen(n, 0.0), secondLen(n, 0.0);
+    for (int k = 0; k < B; ++k)
+      for (auto& [l, len] : inside[k]) {
+        if (len > mainLen[l]) secondLen[l] = mainLen[l], mainLen[l] = len, mainBone[l] = k;
+        else secondLen[l] = std::max(secondLen[l], len);
+      }
+    // Bone m is an ancestor of bone k (on the path from k to the root).
+    auto childOf = [&](int k) {
+      int a = skel.bones(k, 0), c = skel.bones(k, 1);
+      return tree.parent[c] == a ? c : a;
+    };
+    auto ancestor = [&](int m, int k) {
+      int cm = childOf(m);
+      for (int j = tree.parent[childOf(k)]; j >= 0; j = tree.parent[j])
+        if (j == cm) return true;
+      return false;
+    };
+    const int er = 3;  // an edge point takes the nearest region within er pixels
+    for (size_t i = 0; i < p0.size(); ++i) {
+      int x = std::min(workSize.width - 1, int(p0[i].x)), y = std::min(workSize.height - 1, int(p0[i].y));
+      int l = labels.at<int>(y, x);
+      if (l <= 0) {
+        int bestD = 1 << 30;
+        for (int yy = std::max(0, y - er); yy <= std::min(workSize.height - 1, y + er); ++yy)
+          for (int xx = std::max(0, x - er); xx <= std::min(workSize.width - 1, x + er); ++xx) {
+            int ll = labels.at<int>(yy, xx), d = (xx - x) * (xx - x) + (yy - y) * (yy - y);
+            if (ll > 0 && d < bestD) bestD = d, l = ll;
+          }
+      }
+      if (l <= 0 || mainBone[l] < 0 || mainBone[l] == bone[i]) continue;
+      // A parent part's region keeps the short bones hanging off it (they
+      // are the parent's: the torso owns the shoulders): no transfer to an
+      // ancestor or a sibling (same parent joint) of the point's bone.
+      if (ancestor(mainBone[l], bone[i]) || tree.parent[childOf(mainBone[l])] == tree.parent[childOf(bone[i])]) continue;
+      if (secondLen[l] > opt.regionShortRatio * mainLen[l]) continue;  // competing bones: no clear part
+      if (insideLen(bone[i], l) < opt.regionShortRatio * mainLen[l]) visBone[i] = mainBone[l];
+    }
   }
 
   void samplePoints(const cv::Mat& mask0) {
@@ -782,6 +906,7 @@ struct SkeletonTracker::Impl {
           }
       }
       bone[i] = bestK;
+      visBone[i] = bestK;
       boneT[i] = float(bestT);
       homeJoint[i] = -1;
       double homeD = 1e300;
@@ -818,7 +943,7 @@ struct SkeletonTracker::Impl {
         double d2 = dx * dx + dy * dy;
         if (d2 > r2) continue;
         double w = std::exp(-d2 / s2) * quality[i];
-        int k = bone[i];
+        int k = visBone[i];
         if (skel.bones(k, 0) == j || skel.bones(k, 1) == j) own[j] += w;
         else foreign[j] += w;
       }

@@ -371,6 +371,51 @@ TEST(TrackVisibility, CoveredByAnotherPartOfTheCharacter) {
   }
 }
 
+TEST(TrackVisibility, LimbDrawnOverItsParentHidesTheParentsJoint) {
+  // A flat-coloured, outlined body (bone withers -> hips) and a leg drawn
+  // over it (bone shoulder -> knee, joined to the withers by a short bone):
+  // the leg's rounded top covers the withers, as a quadruped's near leg
+  // does. The points there are nearest to the short bone (withers ->
+  // shoulder) and move with the body, but they show the leg: the withers is
+  // hidden; the hips (body) and the shoulder and knee (leg) are visible.
+  const cv::Size size(200, 200);
+  const cv::Point2d withers(66, 88), hips(136, 88), shoulder(70, 98), knee(70, 152);
+  Layer body, leg;
+  body.colour = cv::Mat(size, CV_8UC3, cv::Scalar(70, 170, 210));
+  body.mask = cv::Mat::zeros(size, CV_8UC1);
+  cv::ellipse(body.mask, cv::Point(100, 90), cv::Size(46, 22), 0, 0, 360, 255, cv::FILLED);
+  cv::ellipse(body.colour, cv::Point(100, 90), cv::Size(44, 20), 0, 0, 360, cv::Scalar(20, 20, 20), 2);
+  leg.colour = cv::Mat(size, CV_8UC3, cv::Scalar(60, 110, 200));
+  leg.mask = cv::Mat::zeros(size, CV_8UC1);
+  cv::line(leg.mask, shoulder, knee, 255, 2 * 14 + 1);
+  cv::line(leg.colour, shoulder, knee, cv::Scalar(20, 20, 20), 2 * 14 + 1);
+  cv::line(leg.colour, shoulder, knee, cv::Scalar(60, 110, 200), 2 * 12 + 1);
+  cv::Mat mask0;
+  cv::bitwise_or(body.mask, leg.mask, mask0);
+  Skeleton s = makeSkeleton({{withers.x, withers.y}, {hips.x, hips.y}, {shoulder.x, shoulder.y}, {knee.x, knee.y}},
+                            {{0, 1}, {0, 2}, {2, 3}}, size.width, size.height);
+  cv::Mat bg(size, CV_8UC3, cv::Scalar(235, 235, 235));
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < 10; ++f) {
+    cv::Mat m = rigid(0, {}, {1.5 * f, 0.5 * f});
+    frames.push_back(composite(bg, {body, leg}, {m, m}));
+  }
+  for (TrackerMode mode : {TrackerMode::Best, TrackerMode::Fast}) {
+    TrackOptions o;
+    o.mode = mode;
+    Tracks t = trackFrames(s, frames, mask0, 10, o);
+    for (int f = 1; f < 10; ++f) {
+      EXPECT_FALSE(t.visible[f][0]) << trackerModeName(mode) << " frame " << f;
+      for (int j = 1; j < 4; ++j) EXPECT_TRUE(t.visible[f][j]) << trackerModeName(mode) << " frame " << f << " joint " << j;
+    }
+    // Without the regions every point belongs to its nearest bone, and the
+    // leg's top, nearest to the short bone, keeps the withers visible.
+    o.visibilityByRegion = false;
+    Tracks n = trackFrames(s, frames, mask0, 10, o);
+    EXPECT_TRUE(n.visible[5][0]) << trackerModeName(mode);
+  }
+}
+
 TEST(TrackSmooth, KeepsFrameZeroAndConstantVelocityAndReducesNoise) {
   Tracks t;
   t.width = t.height = 100;

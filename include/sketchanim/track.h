@@ -111,6 +111,19 @@ struct TrackOptions {
   bool visibilityByCover = true;
   double visibilityRadius = 0.5;
   double visibleOwnRatio = 0.5;
+  /// Which part a point shows, for visibility (see ownerByRegion in
+  /// track.cpp): frame 0 is cut into regions at colour edges (Canny, high
+  /// threshold regionEdge); a point in a region whose main bone (the bone
+  /// with the most length inside it) is another, with more than
+  /// 1/regionShortRatio x its own bone's length inside, and no second bone
+  /// above regionShortRatio x, belongs to that main bone, unless the main
+  /// bone is an ancestor or a sibling of its own (a torso keeps the short
+  /// bones hanging off it): a limb drawn over its parent owns its pixels,
+  /// not the short bone it overlaps. false: a point belongs to its nearest
+  /// bone. Measured: seeds 1-10 OA 0.843 -> 0.848, 11-20 0.833 -> 0.836.
+  bool visibilityByRegion = true;
+  double regionEdge = 60;
+  double regionShortRatio = 0.5;
   /// Whole-skeleton re-detection (Best; Fast only with redetectInFast) when tracking is lost (fewer
   /// than redetectBelow x the sampled points live and agree with frame 0's
   /// grey values; failed attempts back off, 1, 2, 4 .. redetectMaxWait
