@@ -303,6 +303,31 @@ TEST(SegmentFrame, StillCameraMedianBackground) {
   EXPECT_GE(maskIoU(r.mask, truth), 0.93);
 }
 
+// A panning camera: each frame is a window moved 7 px right and 3 px down
+// per frame over a larger cluttered scene. The sample frames are aligned to
+// the image by the background's motion before the median; without that
+// the median blurs the clutter and shapes all over the frame are taken in.
+TEST(SegmentFrame, PanningCameraAlignsTheSamplesBeforeTheMedian) {
+  const cv::Mat scene = clutter(560, 340, 7);
+  std::vector<cv::Mat> frames;
+  cv::Mat truth;
+  for (int k = 0; k < 7; ++k) {
+    cv::Mat f = scene(cv::Rect(7 * k, 3 * k, 480, 300)).clone(), m = cv::Mat::zeros(300, 480, CV_8UC1);
+    drawFigure(f, m, -70 + 50.0 * k);
+    if (k == 3) truth = m;
+    frames.push_back(f);
+  }
+  SegmentResult r = segmentFrame(frames[3], figureSkeleton(80), frames);
+  ASSERT_EQ(r.status, SegmentStatus::Ok);
+  EXPECT_EQ(r.method, "median-background");
+  const double aligned = maskIoU(r.mask, truth);
+  EXPECT_GE(aligned, 0.93);
+  FrameSegmentOptions off;
+  off.alignSamples = false;
+  const double unaligned = maskIoU(segmentFrame(frames[3], figureSkeleton(80), frames, off).mask, truth);
+  EXPECT_LT(unaligned, aligned - 0.05) << "aligned " << aligned << " unaligned " << unaligned;
+}
+
 // A synthetic case on a cluttered background whose border is mostly one
 // colour (the flat-background test alone is fooled): the median of spread
 // frames must be used, and shapes touching the character must stay out.

@@ -133,6 +133,17 @@ struct FrameSegmentOptions {
   /// found first); pixels farther than medianThreshold from it are probable
   /// foreground, as for the flat background.
   double medianThreshold = 30;
+  /// A moving camera (pan, zoom, roll): before the median, each sample frame
+  /// is aligned to the image by the background's motion, a similarity
+  /// fitted (RANSAC) to pyramidal-LK tracks of corners outside the
+  /// character's box; a frame whose fitted motion moves no image corner by
+  /// alignMinMotion px (a still camera), or with fewer than alignMinCorners
+  /// agreeing corners (a flat background, where alignment hardly matters),
+  /// is used as it is.
+  bool alignSamples = true;
+  int alignMinCorners = 12;
+  double alignMinMotion = 0.75;
+  double alignMargin = 0.25;
   /// Skeleton prior: a bone's radius is twice the median distance to it of
   /// the first cut's pixels nearest to it; pixels farther than farFactor
   /// radii from every bone (and, with a background model, like the
