@@ -5,10 +5,10 @@
 #include <array>
 #include <cstdint>
 #include <cmath>
-#include <complex>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/video/tracking.hpp>
 #include <stdexcept>
+
+#include "sketchanim/camera_motion.h"
 
 namespace sketchanim {
 
@@ -434,110 +434,6 @@ void cutInside(const cv::Mat& bgr, cv::Mat& gc, cv::Mat& bgdModel, cv::Mat& fgdM
 
 }  // namespace
 
-// Least-squares similarity b ~ s R a + t over the flagged pairs (complex
-// form: b - mb = q (a - ma)), as a 2x3 CV_64F matrix.
-cv::Mat fitSimilarity(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b,
-                      const std::vector<uchar>& use) {
-  std::complex<double> ma(0, 0), mb(0, 0);
-  double n = 0;
-  for (size_t i = 0; i < a.size(); ++i)
-    if (use[i]) ma += std::complex<double>(a[i].x, a[i].y), mb += std::complex<double>(b[i].x, b[i].y), n += 1;
-  ma /= n;
-  mb /= n;
-  std::complex<double> num(0, 0);
-  double den = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    if (!use[i]) continue;
-    std::complex<double> za = std::complex<double>(a[i].x, a[i].y) - ma, zb = std::complex<double>(b[i].x, b[i].y) - mb;
-    num += std::conj(za) * zb;
-    den += std::norm(za);
-  }
-  const std::complex<double> q = den > 1e-9 ? num / den : std::complex<double>(1, 0), t = mb - q * ma;
-  return (cv::Mat_<double>(2, 3) << q.real(), -q.imag(), t.real(), q.imag(), q.real(), t.imag());
-}
-
-// RANSAC over two-pair samples (a fixed sample sequence: deterministic),
-// then a least-squares refit on the inliers (within `tol` px).
-cv::Mat fitSimilarityRansac(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b, double tol,
-                            std::vector<uchar>& inliers) {
-  const size_t n = a.size();
-  inliers.assign(n, 0);
-  auto count = [&](const cv::Mat& A, std::vector<uchar>& flags) {
-    int c = 0;
-    for (size_t i = 0; i < n; ++i) {
-      double x = A.at<double>(0, 0) * a[i].x + A.at<double>(0, 1) * a[i].y + A.at<double>(0, 2);
-      double y = A.at<double>(1, 0) * a[i].x + A.at<double>(1, 1) * a[i].y + A.at<double>(1, 2);
-      flags[i] = std::hypot(x - b[i].x, y - b[i].y) <= tol;
-      c += flags[i];
-    }
-    return c;
-  };
-  if (n < 2) return {};
-  std::uint64_t state = 0x9E3779B97F4A7C15ULL;
-  int best = -1;
-  std::vector<uchar> flags(n), pair(n, 0);
-  for (int it = 0; it < 500; ++it) {
-    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-    size_t i = static_cast<size_t>((state >> 33) % n), j = static_cast<size_t>((state >> 13) % n);
-    if (i == j || std::hypot(a[i].x - a[j].x, a[i].y - a[j].y) < 4) continue;
-    pair[i] = pair[j] = 1;
-    cv::Mat A = fitSimilarity(a, b, pair);
-    pair[i] = pair[j] = 0;
-    int c = count(A, flags);
-    if (c > best) best = c, inliers = flags;
-  }
-  if (best < 2) return {};
-  cv::Mat A = fitSimilarity(a, b, inliers);
-  count(A, inliers);
-  return A;
-}
-
-// The background's motion from the image to `frame` (BGR, same size): a
-// similarity fitted by RANSAC to pyramidal-LK tracks of corners outside the
-// character's box. Empty when the camera is still (every corner
-// moves by less than opt.alignMinMotion px) or the fit is unreliable (too
-// few corners, or fewer than half of them agree): the frame is then used
-// as it is.
-// `g0` is the image in grey, `p0` its corners.
-cv::Mat backgroundMotion(const cv::Mat& g0, const std::vector<cv::Point2f>& p0, const cv::Mat& frame,
-                         const FrameSegmentOptions& opt) {
-  if (static_cast<int>(p0.size()) < opt.alignMinCorners) return {};
-  cv::Mat g1;
-  cv::cvtColor(frame, g1, cv::COLOR_BGR2GRAY);
-  const int W = g0.cols, H = g0.rows;
-  std::vector<cv::Point2f> p1;
-  std::vector<uchar> ok;
-  std::vector<float> err;
-  cv::calcOpticalFlowPyrLK(g0, g1, p0, p1, ok, err, cv::Size(21, 21), 4,
-                           cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01));
-  std::vector<cv::Point2f> a, b;
-  double moved = 0;
-  for (size_t i = 0; i < p0.size(); ++i) {
-    if (!ok[i] || p1[i].x < 0 || p1[i].y < 0 || p1[i].x >= W || p1[i].y >= H) continue;
-    a.push_back(p0[i]);
-    b.push_back(p1[i]);
-  }
-  if (static_cast<int>(a.size()) < opt.alignMinCorners) return {};
-  std::vector<uchar> inl;
-  cv::Mat A = fitSimilarityRansac(a, b, 1.5, inl);
-  int inliers = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    if (!inl[i]) continue;
-    ++inliers;
-    moved = std::max(moved, static_cast<double>(std::hypot(b[i].x - a[i].x, b[i].y - a[i].y)));
-  }
-  if (A.empty() || inliers < opt.alignMinCorners || inliers < 0.5 * static_cast<double>(a.size())) return {};
-  // Still: the fitted motion moves no image corner by alignMinMotion.
-  double worst = 0;
-  for (cv::Point2d c : {cv::Point2d(0, 0), cv::Point2d(W, 0), cv::Point2d(0, H), cv::Point2d(W, H)}) {
-    double x = A.at<double>(0, 0) * c.x + A.at<double>(0, 1) * c.y + A.at<double>(0, 2);
-    double y = A.at<double>(1, 0) * c.x + A.at<double>(1, 1) * c.y + A.at<double>(1, 2);
-    worst = std::max(worst, std::hypot(x - c.x, y - c.y));
-  }
-  if (worst < opt.alignMinMotion || moved < opt.alignMinMotion) return {};
-  return A;
-}
-
 SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
                            const std::vector<cv::Mat>& sampleFrames, const FrameSegmentOptions& opt) {
   SegmentResult res;
@@ -669,13 +565,18 @@ SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
         away(cv::Rect(skelBox.x - am, skelBox.y - am, skelBox.width + 2 * am, skelBox.height + 2 * am) &
              cv::Rect(0, 0, W, H))
             .setTo(0);
+        CameraMotionOptions cam;
+        cam.minCorners = opt.alignMinCorners;
+        cam.minMotion = opt.alignMinMotion;
         cv::Mat g0;
         cv::cvtColor(bgr, g0, cv::COLOR_BGR2GRAY);
-        std::vector<cv::Point2f> p0;
-        cv::goodFeaturesToTrack(g0, p0, 300, 0.01, std::max(4.0, diag / 80), away, 5);
+        const std::vector<cv::Point2f> p0 = backgroundCorners(g0, away, cam);
         for (size_t k = 0; k < frames.size(); ++k) {
-          cv::Mat A = backgroundMotion(g0, p0, frames[k], opt);
-          if (A.empty()) continue;
+          cv::Mat g1;
+          cv::cvtColor(frames[k], g1, cv::COLOR_BGR2GRAY);
+          const CameraMotionResult m = estimateCameraMotion(g0, p0, g1, cam);
+          if (m.status != CameraMotionStatus::Moved) continue;
+          const cv::Mat A = similarityToCv(m.similarity);
           cv::Mat warped, cover;
           cv::warpAffine(frames[k], warped, A, bgr.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
           cv::warpAffine(cv::Mat(frames[k].size(), CV_8UC1, cv::Scalar(255)), cover, A, bgr.size(),

@@ -1,0 +1,79 @@
+// The camera's motion between two frames, from the background: a similarity
+// (scale, rotation, translation) fitted by a deterministic RANSAC to
+// pyramidal Lucas-Kanade tracks of corners that lie away from the character.
+// Used by the frame segmentation (aligning sample frames before the median
+// background) and available to the tracker.
+//
+// Coordinates: pixels, origin at the top-left pixel corner, x right, y down.
+// A similarity S is a 2x3 matrix [a -b tx; b a ty] with S(p) = S.leftCols(2) p
+// + S.col(2), mapping a point of the first frame to the second.
+#pragma once
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace sketchanim {
+
+using Similarity2 = Eigen::Matrix<double, 2, 3>;
+
+/// The identity similarity.
+Similarity2 identitySimilarity();
+
+/// Least-squares similarity b ~ S(a) over the pairs with use[i] != 0
+/// (closed form, complex numbers). A translation when the used points of `a`
+/// coincide; the identity when no pair is used.
+Similarity2 fitSimilarity(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b,
+                          const std::vector<unsigned char>& use);
+
+/// RANSAC over two-pair samples drawn from a fixed sequence (deterministic:
+/// the same pairs give the same fit), then a least-squares refit on the
+/// pairs within `tolerance` px, whose flags end in `inliers`. Returns false
+/// (and S untouched) with fewer than two usable pairs.
+bool fitSimilarityRansac(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b, double tolerance,
+                         Similarity2& S, std::vector<unsigned char>& inliers, int iterations = 500);
+
+struct CameraMotionOptions {
+  /// Corners to track (cv::goodFeaturesToTrack): at most maxCorners, quality
+  /// level 0.01, at least minDistance px apart (0: the image diagonal / 80,
+  /// at least 4 px).
+  int maxCorners = 300;
+  double minDistance = 0;
+  /// Fewer tracked corners, or fewer agreeing ones (inliers within
+  /// inlierTolerance px), than minCorners: the estimate is unreliable (a flat
+  /// background), and so is a fit that fewer than minInlierFraction of the
+  /// tracked corners agree with.
+  int minCorners = 12;
+  double inlierTolerance = 1.5;
+  double minInlierFraction = 0.5;
+  /// A fit that moves no image corner, and no agreeing corner, by minMotion
+  /// px is a still camera.
+  double minMotion = 0.75;
+  /// Pyramidal LK window and pyramid levels.
+  int lkWindow = 21;
+  int lkLevels = 4;
+};
+
+enum class CameraMotionStatus { Still, Moved, Unreliable };
+
+struct CameraMotionResult {
+  CameraMotionStatus status = CameraMotionStatus::Unreliable;
+  /// First frame to second; the identity unless status is Moved.
+  Similarity2 similarity = Similarity2::Zero();
+  int tracked = 0;  ///< corners LK followed into the second frame (inside it)
+  int inliers = 0;  ///< of those, the ones agreeing with the fit
+};
+
+/// Corners of a grey CV_8UC1 image where `allowed` (CV_8UC1, same size, or
+/// empty for everywhere) is non-zero.
+std::vector<cv::Point2f> backgroundCorners(const cv::Mat& gray, const cv::Mat& allowed,
+                                           const CameraMotionOptions& opt = {});
+
+/// The motion of `corners0` (from backgroundCorners on gray0) into gray1
+/// (both CV_8UC1, same size) as a similarity, with its status.
+CameraMotionResult estimateCameraMotion(const cv::Mat& gray0, const std::vector<cv::Point2f>& corners0,
+                                        const cv::Mat& gray1, const CameraMotionOptions& opt = {});
+
+/// S as the 2x3 CV_64F matrix cv::warpAffine takes.
+cv::Mat similarityToCv(const Similarity2& S);
+
+}  // namespace sketchanim
