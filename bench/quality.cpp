@@ -675,7 +675,9 @@ int main(int argc, char** argv) {
   app.add_flag("--no-bone-search", noBoneSearch, "With --only-track: no articulated bone search");
   bool noShiftVerify = false;
   app.add_flag("--no-shift-verify", noShiftVerify, "With --only-track: TrackOptions::coarseShiftVerify off");
-  bool noRegion = false;
+  bool noRegion = false, anySibling = false;
+  app.add_flag("--any-sibling-region", anySibling,
+               "With --only-track: TrackOptions::regionSiblingLongestOnly off (every sibling region keeps the short bones)");
   app.add_flag("--no-region-visibility", noRegion,
                "With --only-track: TrackOptions::visibilityByRegion off (each point shows its nearest bone)");
   CLI11_PARSE(app, argc, argv);
@@ -685,6 +687,7 @@ int main(int argc, char** argv) {
   trackBase.boneSearch = !noBoneSearch;
   trackBase.coarseShiftVerify = !noShiftVerify;
   trackBase.visibilityByRegion = !noRegion;
+  trackBase.regionSiblingLongestOnly = !anySibling;
 
   fs::path tmp = fs::temp_directory_path() / ("sketchanim_quality_" + std::to_string(::getpid()));
   fs::create_directories(tmp);

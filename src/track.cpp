@@ -312,6 +312,16 @@ struct SkeletonTracker::Impl {
         if (j == cm) return true;
       return false;
     };
+    // Per joint, its longest child bone: of the bones hanging off one joint
+    // the longest is the body (the torso), which owns the short ones (the
+    // shoulders); a shorter sibling (a neck drawn over the shoulders) does not.
+    std::vector<int> longestChild(J, -1);
+    std::vector<double> longestLen(J, -1.0);
+    for (int k = 0; k < B; ++k) {
+      int p = tree.parent[childOf(k)];
+      double L = (j0[skel.bones(k, 0)] - j0[skel.bones(k, 1)]).norm();
+      if (p >= 0 && L > longestLen[p]) longestLen[p] = L, longestChild[p] = k;
+    }
     const int er = 3;  // an edge point takes the nearest region within er pixels
     for (size_t i = 0; i < p0.size(); ++i) {
       int x = std::min(workSize.width - 1, int(p0[i].x)), y = std::min(workSize.height - 1, int(p0[i].y));
@@ -328,7 +338,10 @@ struct SkeletonTracker::Impl {
       // A parent part's region keeps the short bones hanging off it (they
       // are the parent's: the torso owns the shoulders): no transfer to an
       // ancestor or a sibling (same parent joint) of the point's bone.
-      if (ancestor(mainBone[l], bone[i]) || tree.parent[childOf(mainBone[l])] == tree.parent[childOf(bone[i])]) continue;
+      const int pm = tree.parent[childOf(mainBone[l])];
+      const bool sibling = pm == tree.parent[childOf(bone[i])];
+      if (ancestor(mainBone[l], bone[i]) || (sibling && (!opt.regionSiblingLongestOnly || longestChild[pm] == mainBone[l])))
+        continue;
       if (secondLen[l] > opt.regionShortRatio * mainLen[l]) continue;  // competing bones: no clear part
       if (insideLen(bone[i], l) < opt.regionShortRatio * mainLen[l]) visBone[i] = mainBone[l];
     }

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -371,49 +372,84 @@ TEST(TrackVisibility, CoveredByAnotherPartOfTheCharacter) {
   }
 }
 
-TEST(TrackVisibility, LimbDrawnOverItsParentHidesTheParentsJoint) {
-  // A flat-coloured, outlined body (bone withers -> hips) and a leg drawn
-  // over it (bone shoulder -> knee, joined to the withers by a short bone):
-  // the leg's rounded top covers the withers, as a quadruped's near leg
-  // does. The points there are nearest to the short bone (withers ->
-  // shoulder) and move with the body, but they show the leg: the withers is
-  // hidden; the hips (body) and the shoulder and knee (leg) are visible.
-  const cv::Size size(200, 200);
-  const cv::Point2d withers(66, 88), hips(136, 88), shoulder(70, 98), knee(70, 152);
-  Layer body, leg;
-  body.colour = cv::Mat(size, CV_8UC3, cv::Scalar(70, 170, 210));
-  body.mask = cv::Mat::zeros(size, CV_8UC1);
-  cv::ellipse(body.mask, cv::Point(100, 90), cv::Size(46, 22), 0, 0, 360, 255, cv::FILLED);
-  cv::ellipse(body.colour, cv::Point(100, 90), cv::Size(44, 20), 0, 0, 360, cv::Scalar(20, 20, 20), 2);
-  leg.colour = cv::Mat(size, CV_8UC3, cv::Scalar(60, 110, 200));
-  leg.mask = cv::Mat::zeros(size, CV_8UC1);
-  cv::line(leg.mask, shoulder, knee, 255, 2 * 14 + 1);
-  cv::line(leg.colour, shoulder, knee, cv::Scalar(20, 20, 20), 2 * 14 + 1);
-  cv::line(leg.colour, shoulder, knee, cv::Scalar(60, 110, 200), 2 * 12 + 1);
-  cv::Mat mask0;
-  cv::bitwise_or(body.mask, leg.mask, mask0);
-  Skeleton s = makeSkeleton({{withers.x, withers.y}, {hips.x, hips.y}, {shoulder.x, shoulder.y}, {knee.x, knee.y}},
-                            {{0, 1}, {0, 2}, {2, 3}}, size.width, size.height);
-  cv::Mat bg(size, CV_8UC3, cv::Scalar(235, 235, 235));
+// An outlined flat-coloured body (an ellipse) with an outlined capsule part
+// (from a to b, radius r) drawn over it, on a plain background, moving
+// rigidly by (1.5, 0.5) px per frame for 10 frames.
+struct OverdrawScene {
   std::vector<cv::Mat> frames;
+  cv::Mat mask0;
+};
+
+OverdrawScene bodyWithPartDrawnOver(cv::Point centre, cv::Size axes, cv::Scalar bodyColour, cv::Point2d a,
+                                    cv::Point2d b, int r, cv::Scalar partColour) {
+  const cv::Size size(200, 200);
+  Layer body, part;
+  body.colour = cv::Mat(size, CV_8UC3, bodyColour);
+  body.mask = cv::Mat::zeros(size, CV_8UC1);
+  cv::ellipse(body.mask, centre, axes, 0, 0, 360, 255, cv::FILLED);
+  cv::ellipse(body.colour, centre, axes - cv::Size(2, 2), 0, 0, 360, cv::Scalar(20, 20, 20), 2);
+  part.colour = cv::Mat(size, CV_8UC3, partColour);
+  part.mask = cv::Mat::zeros(size, CV_8UC1);
+  cv::line(part.mask, a, b, 255, 2 * r + 1);
+  cv::line(part.colour, a, b, cv::Scalar(20, 20, 20), 2 * r + 1);
+  cv::line(part.colour, a, b, partColour, 2 * (r - 2) + 1);
+  OverdrawScene sc;
+  cv::bitwise_or(body.mask, part.mask, sc.mask0);
+  cv::Mat bg(size, CV_8UC3, cv::Scalar(235, 235, 235));
   for (int f = 0; f < 10; ++f) {
     cv::Mat m = rigid(0, {}, {1.5 * f, 0.5 * f});
-    frames.push_back(composite(bg, {body, leg}, {m, m}));
+    sc.frames.push_back(composite(bg, {body, part}, {m, m}));
   }
+  return sc;
+}
+
+// In both presets joint `hidden` is hidden on every frame after the first
+// and every other joint visible; with `off` applied to the options the
+// hidden joint shows (frame 5).
+void expectOnlyJointHidden(const Skeleton& s, const OverdrawScene& sc, int hidden,
+                           const std::function<void(TrackOptions&)>& off) {
   for (TrackerMode mode : {TrackerMode::Best, TrackerMode::Fast}) {
     TrackOptions o;
     o.mode = mode;
-    Tracks t = trackFrames(s, frames, mask0, 10, o);
-    for (int f = 1; f < 10; ++f) {
-      EXPECT_FALSE(t.visible[f][0]) << trackerModeName(mode) << " frame " << f;
-      for (int j = 1; j < 4; ++j) EXPECT_TRUE(t.visible[f][j]) << trackerModeName(mode) << " frame " << f << " joint " << j;
-    }
-    // Without the regions every point belongs to its nearest bone, and the
-    // leg's top, nearest to the short bone, keeps the withers visible.
-    o.visibilityByRegion = false;
-    Tracks n = trackFrames(s, frames, mask0, 10, o);
-    EXPECT_TRUE(n.visible[5][0]) << trackerModeName(mode);
+    Tracks t = trackFrames(s, sc.frames, sc.mask0, 10, o);
+    for (int f = 1; f < 10; ++f)
+      for (int j = 0; j < s.jointCount(); ++j)
+        EXPECT_EQ(t.visible[f][j], j != hidden) << trackerModeName(mode) << " frame " << f << " joint " << j;
+    off(o);
+    Tracks n = trackFrames(s, sc.frames, sc.mask0, 10, o);
+    EXPECT_TRUE(n.visible[5][hidden]) << trackerModeName(mode);
   }
+}
+
+TEST(TrackVisibility, LimbDrawnOverItsParentHidesTheParentsJoint) {
+  // A body (bone withers -> hips) and a leg drawn over it (bone shoulder ->
+  // knee, joined to the withers by a short bone): the leg's rounded top
+  // covers the withers, as a quadruped's near leg does. The points there are
+  // nearest to the short bone (withers -> shoulder) and move with the body,
+  // but they show the leg: the withers is hidden; the hips (body) and the
+  // shoulder and knee (leg) are visible. Without the regions every point
+  // belongs to its nearest bone and the withers stays visible.
+  const cv::Point2d withers(66, 88), hips(136, 88), shoulder(70, 98), knee(70, 152);
+  const OverdrawScene sc = bodyWithPartDrawnOver({100, 90}, {46, 22}, cv::Scalar(70, 170, 210), shoulder, knee, 14,
+                                                 cv::Scalar(60, 110, 200));
+  Skeleton s = makeSkeleton({{withers.x, withers.y}, {hips.x, hips.y}, {shoulder.x, shoulder.y}, {knee.x, knee.y}},
+                            {{0, 1}, {0, 2}, {2, 3}}, 200, 200);
+  expectOnlyJointHidden(s, sc, 0, [](TrackOptions& o) { o.visibilityByRegion = false; });
+}
+
+TEST(TrackVisibility, NeckDrawnOverAShoulderHidesIt) {
+  // Three bones hang off the withers: the torso (longest), the neck and a
+  // short one to the shoulder; the neck's rounded base is drawn over the
+  // shoulder. Only the longest sibling (the torso) keeps the short bones'
+  // points; the neck's region takes them: the shoulder is hidden, the
+  // withers, hips and neck are visible. With every sibling keeping them the
+  // shoulder stays visible.
+  const cv::Point2d withers(70, 90), hips(136, 90), neck(45, 55), shoulder(78, 97);
+  const OverdrawScene sc = bodyWithPartDrawnOver({103, 92}, {44, 22}, cv::Scalar(70, 170, 210), withers, neck, 14,
+                                                 cv::Scalar(60, 150, 200));
+  Skeleton s = makeSkeleton({{withers.x, withers.y}, {hips.x, hips.y}, {neck.x, neck.y}, {shoulder.x, shoulder.y}},
+                            {{0, 1}, {0, 2}, {0, 3}}, 200, 200);
+  expectOnlyJointHidden(s, sc, 3, [](TrackOptions& o) { o.regionSiblingLongestOnly = false; });
 }
 
 TEST(TrackSmooth, KeepsFrameZeroAndConstantVelocityAndReducesNoise) {

@@ -124,6 +124,10 @@ struct TrackOptions {
   bool visibilityByRegion = true;
   double regionEdge = 60;
   double regionShortRatio = 0.5;
+  /// The sibling exemption above holds only for the longest bone hanging off
+  /// the shared joint (the torso keeps the shoulders; a neck drawn over them
+  /// does not). false: every sibling keeps them.
+  bool regionSiblingLongestOnly = true;
   /// Whole-skeleton re-detection (Best; Fast only with redetectInFast) when tracking is lost (fewer
   /// than redetectBelow x the sampled points live and agree with frame 0's
   /// grey values; failed attempts back off, 1, 2, 4 .. redetectMaxWait
