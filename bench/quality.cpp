@@ -675,7 +675,10 @@ int main(int argc, char** argv) {
   app.add_flag("--no-bone-search", noBoneSearch, "With --only-track: no articulated bone search");
   bool noShiftVerify = false;
   app.add_flag("--no-shift-verify", noShiftVerify, "With --only-track: TrackOptions::coarseShiftVerify off");
-  bool noRegion = false, anySibling = false;
+  bool noRegion = false, anySibling = false, noLostLook = false;
+  app.add_flag("--no-lost-appearance", noLostLook, "With --only-track: TrackOptions::lostAppearanceCheck off");
+  app.add_option("--lost-agree-grey", trackBase.lostAgreeGrey, "With --only-track: TrackOptions::lostAgreeGrey");
+  app.add_option("--lost-agree-fraction", trackBase.lostAgreeFraction, "With --only-track: TrackOptions::lostAgreeFraction");
   app.add_flag("--any-sibling-region", anySibling,
                "With --only-track: TrackOptions::regionSiblingLongestOnly off (every sibling region keeps the short bones)");
   app.add_flag("--no-region-visibility", noRegion,
@@ -688,6 +691,7 @@ int main(int argc, char** argv) {
   trackBase.coarseShiftVerify = !noShiftVerify;
   trackBase.visibilityByRegion = !noRegion;
   trackBase.regionSiblingLongestOnly = !anySibling;
+  trackBase.lostAppearanceCheck = !noLostLook;
 
   fs::path tmp = fs::temp_directory_path() / ("sketchanim_quality_" + std::to_string(::getpid()));
   fs::create_directories(tmp);

@@ -945,7 +945,7 @@ struct SkeletonTracker::Impl {
   /// joint's own (points of bones incident to it) and foreign ones. A joint
   /// is hidden when foreign points cover it and few own points are left, or
   /// when no point is left around it and its neighbourhood is lost.
-  void decideVisibility(const std::vector<double>& frac) {
+  void decideVisibility(const std::vector<double>& frac, const cv::Mat& gray) {
     std::vector<double> own(J, 0.0), foreign(J, 0.0);
     for (int j = 0; j < J; ++j) {
       const double r = std::max(2.5 * pointSpacing, opt.visibilityRadius * jointRadius[j]);
@@ -964,8 +964,28 @@ struct SkeletonTracker::Impl {
     for (int j = 0; j < J; ++j) {
       bool covered = foreign[j] > 0 && own[j] < opt.visibleOwnRatio * foreign[j];
       bool lost = frac[j] < opt.minVisibleFraction && own[j] + foreign[j] <= 0;
+      if (lost && opt.lostAppearanceCheck) lost = !looksAsOnFrameZero(j, gray);
       vis[j] = !covered && !lost;
     }
+  }
+
+  /// Whether joint j, whose neighbourhood points all died (flat colours
+  /// and blur fail the flow's checks), still shows its frame-0 look: of the
+  /// frame-0 points within its visibility radius, placed where the bones
+  /// put them now, at least lostAgreeFraction have their frame-0 grey value
+  /// within lostAgreeGrey levels.
+  bool looksAsOnFrameZero(int j, const cv::Mat& gray) const {
+    const double r = std::max(2.5 * pointSpacing, opt.visibilityRadius * jointRadius[j]);
+    int n = 0, agree = 0;
+    for (size_t i = 0; i < p0.size(); ++i) {
+      double dx = p0[i].x - j0[j].x(), dy = p0[i].y - j0[j].y();
+      if (dx * dx + dy * dy > r * r) continue;
+      Vec2 q = predict(int(i));
+      if (!q.allFinite()) continue;
+      ++n;
+      if (std::abs(sampleGray(gray, q.x(), q.y()) - ref0[i]) < opt.lostAgreeGrey) ++agree;
+    }
+    return n > 0 && agree >= opt.lostAgreeFraction * n;
   }
 
   /// Re-matching against frame 0 warped per bone by the bone's current
@@ -1247,7 +1267,7 @@ struct SkeletonTracker::Impl {
         placeJoints(frac, prevA3);
       }
     }
-    if (opt.visibilityByCover) decideVisibility(frac);
+    if (opt.visibilityByCover) decideVisibility(frac, gray);
     prevGray = gray;
     return result();
   }

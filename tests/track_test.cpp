@@ -452,6 +452,42 @@ TEST(TrackVisibility, NeckDrawnOverAShoulderHidesIt) {
   expectOnlyJointHidden(s, sc, 3, [](TrackOptions& o) { o.regionSiblingLongestOnly = false; });
 }
 
+TEST(TrackVisibility, FlatPartWhosePointsDieStaysVisible) {
+  // A large flat-coloured disc (no texture: Fast's Lucas-Kanade loses every
+  // point inside it) sliding right, with a joint at its centre and one on a
+  // textured bar. The centre's neighbourhood points all die, but the disc
+  // still shows there (its frame-0 points, placed by the bone, keep their
+  // grey values): visible. Without the appearance check it is lost.
+  const cv::Size size(240, 200);
+  Layer disc, bar;
+  disc.colour = cv::Mat(size, CV_8UC3, cv::Scalar(60, 140, 220));
+  disc.mask = cv::Mat::zeros(size, CV_8UC1);
+  cv::circle(disc.mask, cv::Point(90, 100), 60, 255, cv::FILLED);
+  bar.colour = texture(size, 31, 1.5);
+  bar.mask = cv::Mat::zeros(size, CV_8UC1);
+  cv::rectangle(bar.mask, cv::Rect(140, 90, 60, 20), 255, cv::FILLED);
+  cv::Mat mask0;
+  cv::bitwise_or(disc.mask, bar.mask, mask0);
+  Skeleton s = makeSkeleton({{90, 100}, {190, 100}}, {{0, 1}}, size.width, size.height);
+  cv::Mat bg(size, CV_8UC3, cv::Scalar(235, 235, 235));
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < 10; ++f) {
+    cv::Mat m = rigid(0, {}, {1.0 * f, 0.0});
+    frames.push_back(composite(bg, {disc, bar}, {m, m}));
+  }
+  TrackOptions o;
+  o.mode = TrackerMode::Fast;
+  Tracks t = trackFrames(s, frames, mask0, 10, o);
+  for (int f = 1; f < 10; ++f) {
+    EXPECT_TRUE(t.visible[f][0]) << "frame " << f;
+    EXPECT_TRUE(t.visible[f][1]) << "frame " << f;
+    EXPECT_LT((t.positions[f].row(0) - Eigen::RowVector2d(90 + f, 100)).norm(), 1.5) << "frame " << f;
+  }
+  o.lostAppearanceCheck = false;
+  Tracks n = trackFrames(s, frames, mask0, 10, o);
+  EXPECT_FALSE(n.visible[5][0]);
+}
+
 TEST(TrackSmooth, KeepsFrameZeroAndConstantVelocityAndReducesNoise) {
   Tracks t;
   t.width = t.height = 100;

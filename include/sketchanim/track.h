@@ -103,6 +103,13 @@ struct TrackOptions {
   /// A joint is hidden when the weight of its live neighbourhood points falls
   /// below this fraction of its frame-0 weight.
   double minVisibleFraction = 0.15;
+  /// A joint whose neighbourhood points all died stays visible when its
+  /// frame-0 points, placed by the bones' current motion, keep their grey
+  /// values: at least lostAgreeFraction of them within lostAgreeGrey levels
+  /// (flat colours and motion blur kill points on a part still in view).
+  bool lostAppearanceCheck = true;
+  double lostAgreeGrey = 12;
+  double lostAgreeFraction = 0.6;
   /// Visibility from what covers the joint now (see decideVisibility in
   /// track.cpp): the live points within visibilityRadius x the joint's
   /// neighbourhood radius of its position; hidden when the joint's own
