@@ -101,7 +101,25 @@ struct CaseScore {
   std::uint64_t seed;
   Accum a;
   std::string error;
+  std::vector<std::string> groups;  ///< difficulties (see difficulties())
 };
+
+// The difficulties a case has, for the per-difficulty table: "occlusion"
+// (at least 10% of its joint-frames after frame 0 truly hidden), "clutter"
+// (the cluttered-shapes background), "blur" (motion blur), "long" (at least
+// 72 frames scored; only with --max-frames 0 or >= 72), "easy" (none).
+std::vector<std::string> difficulties(const SynthCase& c) {
+  std::vector<std::string> g;
+  double hidden = 0, n = 0;
+  for (int f = 1; f < c.frames; ++f)
+    for (bool v : c.tracks.visible[f]) hidden += !v, n += 1;
+  if (n > 0 && hidden >= 0.1 * n) g.push_back("occlusion");
+  if (c.background == 3) g.push_back("clutter");
+  if (c.motionBlur) g.push_back("blur");
+  if (c.frames >= 72) g.push_back("long");
+  if (g.empty()) g.push_back("easy");
+  return g;
+}
 
 // Tracking diagnostics (--only-track): --perturb N adds uniform noise of
 // +-N grey levels (deterministic per case and frame) to the decoded frames,
@@ -126,6 +144,7 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
   SynthCase probe = makeSynthCase(so);
   if (maxFrames > 0 && probe.frames > maxFrames) so.frames = maxFrames;
   SynthCase c = maxFrames > 0 && probe.frames > maxFrames ? makeSynthCase(so) : probe;
+  cs.groups = difficulties(c);
 
   // Encode the video as a user would hand it to us (H.264), then decode it.
   fs::path video = tmp / ("case_" + cs.kind + "_" + std::to_string(seed) + ".mp4");
@@ -732,7 +751,7 @@ int main(int argc, char** argv) {
   }
   Accum overall;
   auto start = Clock::now();
-  std::map<std::string, Accum> perKind;
+  std::map<std::string, Accum> perKind, perDifficulty;
   for (SynthKind kind : kindList) {
     for (int s = firstSeed; s < firstSeed + seeds; ++s) {
       CaseScore cs = scoreCase(kind, static_cast<std::uint64_t>(s), maxFrames, tmp, onlyTrack,
@@ -744,6 +763,7 @@ int main(int argc, char** argv) {
       if (!cs.error.empty()) cj["error"] = cs.error;
       out["cases"].push_back(cj);
       perKind[cs.kind].merge(cs.a);
+      for (const std::string& g : cs.groups) perDifficulty[g].merge(cs.a);
       overall.merge(cs.a);
     }
   }
@@ -763,6 +783,18 @@ int main(int argc, char** argv) {
   };
   for (auto& [k, a] : perKind) row(k, a);
   row("overall", overall);
+  // Tracking per difficulty (a case counts in each of its difficulties).
+  std::printf("\n| difficulty | cases | track <δ>avg | track OA | track AJ |\n|---|---|---|---|---|\n");
+  for (auto& [g, a] : perDifficulty) {
+    const auto it = a.v.find("track_oa");
+    std::printf("| %s | %zu | %s | %s | %s |\n", g.c_str(), it == a.v.end() ? std::size_t(0) : it->second.size(),
+                fmt(a.mean("track_delta_avg"), 3).c_str(), fmt(a.mean("track_oa"), 3).c_str(),
+                fmt(a.mean("track_aj"), 3).c_str());
+    for (const char* k : {"track_delta_avg", "track_oa", "track_aj"}) {
+      double v = a.mean(k);
+      out["difficulty"][g][k] = std::isnan(v) ? json(nullptr) : json(v);
+    }
+  }
   std::printf("\nStage timings (mean ms per case):");
   for (auto& [k, xs] : overall.v)
     if (k.rfind("stage_", 0) == 0) std::printf(" %s %.1f;", k.substr(6, k.size() - 9).c_str(), overall.mean(k));
