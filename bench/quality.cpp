@@ -5,7 +5,7 @@
 //   build/sketchanim_quality [--seeds 10] [--kinds biped,quadruped,inanimate]
 //                            [--max-frames 48] [--json quality.json] [--real ../shared/data]
 //                            [--first-seed 1] [--only-map [--map-pictures DIR] [--map-verbose]] [--only-track [--tracker fast|best] [--per-joint]
-//                             [--no-cover-visibility] [--no-redetect] [--reassign]]
+//                             [--no-cover-visibility] [--no-redetect] [--reassign]] [--camera none|pan|panzoom]
 //
 // --only-track scores the tracking stage alone (about 4x faster), with a
 // line per case on stderr (and per joint with --per-joint). --real also runs
@@ -133,7 +133,8 @@ struct TrackDiag {
 };
 
 CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs::path& tmp, bool onlyTrack,
-                    TrackerMode mode, bool perJoint, const TrackOptions& trackBase, const TrackDiag& diag = {}) {
+                    TrackerMode mode, bool perJoint, const TrackOptions& trackBase, const TrackDiag& diag = {},
+                    SynthCamera camera = SynthCamera::None) {
   CaseScore cs;
   cs.kind = synthKindName(kind);
   cs.seed = seed;
@@ -141,6 +142,7 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
   SynthOptions so;
   so.seed = seed;
   so.kind = kind;
+  so.camera = camera;
   SynthCase probe = makeSynthCase(so);
   if (maxFrames > 0 && probe.frames > maxFrames) so.frames = maxFrames;
   SynthCase c = maxFrames > 0 && probe.frames > maxFrames ? makeSynthCase(so) : probe;
@@ -219,11 +221,22 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
       fs::create_directories(d);
       {
         std::ofstream st(d / "steps.csv");
-        st << "frame,live,agreeing,redetected\n";
+        // cam_err: the farthest the estimated camera puts an image corner
+        // from where the true one does (px at 256 px scale).
+        st << "frame,live,agreeing,redetected,cam_status,cam_err\n";
         SkeletonTracker tk(c.videoSkeleton, frames[0], c.frameMask, to);
+        const double k = 256.0 / std::max(c.width, c.height);
         for (int f = 1; f < c.frames; ++f) {
           TrackStep s = tk.step(frames[f]);
-          st << f << "," << s.livePoints << "," << s.agreeingPoints << "," << int(s.redetected) << "\n";
+          double camErr = 0;
+          for (Eigen::Vector2d q : {Eigen::Vector2d(0, 0), Eigen::Vector2d(c.width, 0), Eigen::Vector2d(0, c.height),
+                                    Eigen::Vector2d(c.width, c.height)}) {
+            Eigen::Vector2d a = s.camera.leftCols<2>() * q + s.camera.col(2);
+            Eigen::Vector2d b = c.cameraPath[f].leftCols<2>() * q + c.cameraPath[f].col(2);
+            camErr = std::max(camErr, k * (a - b).norm());
+          }
+          st << f << "," << s.livePoints << "," << s.agreeingPoints << "," << int(s.redetected) << ","
+             << int(s.cameraStatus) << "," << camErr << "\n";
         }
       }
       std::ofstream csv(d / "errors.csv");
@@ -694,6 +707,12 @@ int main(int argc, char** argv) {
   app.add_flag("--no-bone-search", noBoneSearch, "With --only-track: no articulated bone search");
   bool noShiftVerify = false;
   app.add_flag("--no-shift-verify", noShiftVerify, "With --only-track: TrackOptions::coarseShiftVerify off");
+  std::string camera = "none";
+  app.add_option("--camera", camera,
+                 "Every case re-shot by a moving camera: none, pan, panzoom (SynthOptions::camera; frame "
+                 "segmentation, tracking and animation are all scored under it)");
+  bool noCameraMotion = false;
+  app.add_flag("--no-camera-motion", noCameraMotion, "With --only-track: TrackOptions::cameraMotion off (no camera compensation)");
   bool noRegion = false, anySibling = false, noLostLook = false;
   app.add_flag("--no-lost-appearance", noLostLook, "With --only-track: TrackOptions::lostAppearanceCheck off");
   app.add_option("--lost-agree-grey", trackBase.lostAgreeGrey, "With --only-track: TrackOptions::lostAgreeGrey");
@@ -711,6 +730,7 @@ int main(int argc, char** argv) {
   trackBase.visibilityByRegion = !noRegion;
   trackBase.regionSiblingLongestOnly = !anySibling;
   trackBase.lostAppearanceCheck = !noLostLook;
+  trackBase.cameraMotion = !noCameraMotion;
 
   fs::path tmp = fs::temp_directory_path() / ("sketchanim_quality_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
@@ -755,7 +775,7 @@ int main(int argc, char** argv) {
   for (SynthKind kind : kindList) {
     for (int s = firstSeed; s < firstSeed + seeds; ++s) {
       CaseScore cs = scoreCase(kind, static_cast<std::uint64_t>(s), maxFrames, tmp, onlyTrack,
-                               trackerModeFromString(tracker), perJoint, trackBase, diag);
+                               trackerModeFromString(tracker), perJoint, trackBase, diag, parseSynthCamera(camera));
       std::fprintf(stderr, "%s seed %d: %s (%.0f s)\n", cs.kind.c_str(), s, cs.error.empty() ? "ok" : cs.error.c_str(),
                    msSince(start) / 1000);
       json cj = {{"kind", cs.kind}, {"seed", s}};

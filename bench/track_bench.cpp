@@ -7,6 +7,9 @@
 // BM_TrackStep/<mode 0 fast, 1 best>/<side: 256, 512, 720 (=1280x720)>/<threads>
 // BM_TrackStepWithout: the same at 512 without visibility-by-cover and
 // re-detection (TrackOptions), for before/after pairs.
+// BM_TrackStepPanZoom/<mode>/512/<threads>: the clip re-shot by the
+// synthetic hand-held camera (SynthCamera::PanZoom; camera compensation at
+// work every frame); BM_TrackStep's camera is still.
 #include <benchmark/benchmark.h>
 
 #include <map>
@@ -26,9 +29,10 @@ struct Clip {
   Skeleton skel;
 };
 
-const Clip& clip(int side) {
-  static std::map<int, Clip> cache;
-  auto it = cache.find(side);
+const Clip& clip(int side, SynthCamera camera = SynthCamera::None) {
+  static std::map<std::pair<int, int>, Clip> cache;
+  const std::pair<int, int> key(side, static_cast<int>(camera));
+  auto it = cache.find(key);
   if (it != cache.end()) return it->second;
   SynthOptions so;
   so.seed = 3;
@@ -40,6 +44,7 @@ const Clip& clip(int side) {
   so.background = 2;
   so.noiseSigma = 2;
   so.motionBlur = false;
+  so.camera = camera;
   SynthCase c = makeSynthCase(so);
   Clip k;
   k.skel = c.videoSkeleton;
@@ -49,11 +54,11 @@ const Clip& clip(int side) {
     cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
     k.frames.push_back(bgr);
   }
-  return cache.emplace(side, std::move(k)).first->second;
+  return cache.emplace(key, std::move(k)).first->second;
 }
 
-void trackStep(benchmark::State& state, bool without) {
-  const Clip& c = clip(static_cast<int>(state.range(1)));
+void trackStep(benchmark::State& state, bool without, SynthCamera camera = SynthCamera::None) {
+  const Clip& c = clip(static_cast<int>(state.range(1)), camera);
   TrackOptions o;
   o.mode = state.range(0) == 0 ? TrackerMode::Fast : TrackerMode::Best;
   // without: no cover visibility and no re-detection (before/after pairs).
@@ -79,6 +84,7 @@ void trackStep(benchmark::State& state, bool without) {
 }
 void BM_TrackStep(benchmark::State& state) { trackStep(state, false); }
 void BM_TrackStepWithout(benchmark::State& state) { trackStep(state, true); }
+void BM_TrackStepPanZoom(benchmark::State& state) { trackStep(state, false, SynthCamera::PanZoom); }
 BENCHMARK(BM_TrackStep)
     ->ArgsProduct({{0, 1}, {256, 512, 720}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
@@ -95,6 +101,11 @@ void BM_TrackSetup(benchmark::State& state) {
   state.SetLabel(trackerModeName(o.mode));
 }
 BENCHMARK(BM_TrackStepWithout)
+    ->ArgsProduct({{0, 1}, {512}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+BENCHMARK(BM_TrackStepPanZoom)
     ->ArgsProduct({{0, 1}, {512}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

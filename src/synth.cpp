@@ -7,6 +7,7 @@
 //  6. backgrounds, frames, the case, JSON, overlays
 #include "sketchanim/synth.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -1010,7 +1011,7 @@ void compositeOver(cv::Mat colourRoi, cv::Mat alphaRoi, const cv::Mat& src, cons
 // canvas size. placement: per part, part frame -> image pixels; scalePx:
 // output pixels per character unit (for outline widths).
 void rasterise(const Character& ch, const std::vector<Affine>& partAffine, double scalePx, int ss, cv::Size canvas,
-               Layer& out, bool wantLabels, bool wantColour) {
+               Layer& out, bool wantLabels, bool wantColour, double outlineScale = 1.0) {
   if (wantColour) {
     out.colour = cv::Mat::zeros(canvas, CV_8UC3);
     out.alpha = cv::Mat::zeros(canvas, CV_8UC1);
@@ -1020,7 +1021,7 @@ void rasterise(const Character& ch, const std::vector<Affine>& partAffine, doubl
   for (std::size_t pi = 0; pi < ch.parts.size(); ++pi) {
     const Part& part = ch.parts[pi];
     const Affine& a = partAffine[pi];
-    double ow = part.outlinePx * ss;  // canvas pixels
+    double ow = part.outlinePx * ss * outlineScale;  // canvas pixels (outlineScale: the camera's zoom)
     // Canvas bounding box.
     double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
     for (int i = 0; i < part.local.rows(); ++i) {
@@ -1084,8 +1085,14 @@ void rasterise(const Character& ch, const std::vector<Affine>& partAffine, doubl
 // ---------------------------------------------------------------------------
 // 6. Backgrounds and the case.
 
-cv::Mat makeBackground(int w, int h, int style, Rng& rng) {
-  cv::Mat bg(h, w, CV_8UC3);
+// The background of a w x h video over ext (video pixels; ext is the video
+// itself without a camera, else the area the camera ever sees, containing
+// it): the same picture inside the video (up to the blur at its border),
+// continued outside (gradient and noise as functions of the position, extra
+// shapes in the margin from extraSeed, so rng is drawn exactly as without).
+cv::Mat makeBackground(int w, int h, int style, Rng& rng, const cv::Rect& ext, std::uint64_t extraSeed) {
+  cv::Mat bg(ext.height, ext.width, CV_8UC3);
+  const bool extended = ext != cv::Rect(0, 0, w, h);
   cv::Vec3b c0 = randomColour(rng, Style::Photo), c1 = randomColour(rng, Style::Photo);
   if (style == 0) {
     // Plain: a light or mid colour.
@@ -1097,13 +1104,40 @@ cv::Mat makeBackground(int w, int h, int style, Rng& rng) {
   std::uint64_t ns = rng.g();
   double nf = rng.uni(0.005, 0.03);
   double diag = std::hypot(w, h);
-  for (int y = 0; y < h; ++y) {
-    auto* row = bg.ptr<cv::Vec3b>(y);
-    for (int x = 0; x < w; ++x) {
+  for (int by = 0; by < ext.height; ++by) {
+    auto* row = bg.ptr<cv::Vec3b>(by);
+    const int y = by + ext.y;
+    for (int bx = 0; bx < ext.width; ++bx) {
+      const int x = bx + ext.x;
       double t = 0.5 + ((x - w / 2.0) * gc + (y - h / 2.0) * gs) / diag;
       if (style >= 2) t = 0.35 * t + 0.65 * fbm(x * nf, y * nf, ns, 5);
-      row[x] = clampColour(c0[0] + (c1[0] - c0[0]) * t, c0[1] + (c1[1] - c0[1]) * t, c0[2] + (c1[2] - c0[2]) * t);
+      row[bx] = clampColour(c0[0] + (c1[0] - c0[0]) * t, c0[1] + (c1[1] - c0[1]) * t, c0[2] + (c1[2] - c0[2]) * t);
     }
+  }
+  const cv::Point o(-ext.x, -ext.y);  // video pixel -> background pixel
+  if (style == 3 && extended) {
+    // Shapes in the margin, as dense as inside (the video's own area is
+    // restored after: its shapes come from rng below, as without a camera).
+    cv::Mat inner = bg(cv::Rect(o.x, o.y, w, h)).clone();
+    Rng er(extraSeed);
+    double extra = double(ext.area()) / (double(w) * h) - 1;
+    int count = static_cast<int>(std::lround(er.integer(12, 40) * extra));
+    for (int i = 0; i < count; ++i) {
+      cv::Vec3b c = randomColour(er, Style::Photo);
+      cv::Scalar col(c[0], c[1], c[2]);
+      cv::Point p(er.integer(0, ext.width - 1), er.integer(0, ext.height - 1));
+      int sz = er.integer(std::max(4, w / 40), std::max(8, w / 6));
+      int t = er.integer(0, 2);
+      if (t == 0) cv::circle(bg, p, sz / 2, col, cv::FILLED, cv::LINE_AA);
+      else if (t == 1) cv::rectangle(bg, cv::Rect(p.x, p.y, sz, er.integer(4, sz)), col, cv::FILLED, cv::LINE_AA);
+      else {
+        std::vector<cv::Point> poly;
+        int k = er.integer(3, 6);
+        for (int j = 0; j < k; ++j) poly.emplace_back(p.x + er.integer(-sz, sz), p.y + er.integer(-sz, sz));
+        cv::fillPoly(bg, std::vector<std::vector<cv::Point>>{poly}, col, cv::LINE_AA);
+      }
+    }
+    inner.copyTo(bg(cv::Rect(o.x, o.y, w, h)));
   }
   if (style == 3) {
     int count = rng.integer(12, 40);
@@ -1111,11 +1145,12 @@ cv::Mat makeBackground(int w, int h, int style, Rng& rng) {
       cv::Vec3b c = randomColour(rng, Style::Photo);
       cv::Scalar col(c[0], c[1], c[2]);
       cv::Point p(rng.integer(0, w - 1), rng.integer(0, h - 1));
+      p += o;
       int sz = rng.integer(std::max(4, w / 40), std::max(8, w / 6));
       int t = rng.integer(0, 3);
       if (t == 0) cv::circle(bg, p, sz / 2, col, cv::FILLED, cv::LINE_AA);
       else if (t == 1) cv::rectangle(bg, cv::Rect(p.x, p.y, sz, rng.integer(4, sz)), col, cv::FILLED, cv::LINE_AA);
-      else if (t == 2) cv::line(bg, p, cv::Point(rng.integer(0, w - 1), rng.integer(0, h - 1)), col, rng.integer(1, 5), cv::LINE_AA);
+      else if (t == 2) cv::line(bg, p, cv::Point(rng.integer(0, w - 1), rng.integer(0, h - 1)) + o, col, rng.integer(1, 5), cv::LINE_AA);
       else {
         std::vector<cv::Point> poly;
         int k = rng.integer(3, 6);
@@ -1192,7 +1227,8 @@ struct SynthScene {
   Placement sketchPlace, videoPlace;
   Pose sketchPose;
   MotionParams motion;
-  cv::Mat background;  // CV_8UC3 video size
+  cv::Mat background;  // CV_8UC3, video size (or the area a camera sees: bgRect)
+  cv::Rect bgRect;     // video pixels covered by background (origin at its tl)
   std::uint64_t noiseSeed = 0;
   int ss = 2;
   double videoPxPerUnit = 1;
@@ -1212,6 +1248,54 @@ SynthKind parseSynthKind(const std::string& name) {
   if (name == "quadruped") return SynthKind::Quadruped;
   if (name == "inanimate") return SynthKind::Inanimate;
   throw std::invalid_argument("unknown kind '" + name + "' (expected biped, quadruped or inanimate)");
+}
+
+std::string synthCameraName(SynthCamera camera) {
+  switch (camera) {
+    case SynthCamera::None: return "none";
+    case SynthCamera::Pan: return "pan";
+    case SynthCamera::PanZoom: return "panzoom";
+  }
+  return "none";
+}
+
+SynthCamera parseSynthCamera(const std::string& name) {
+  if (name == "none") return SynthCamera::None;
+  if (name == "pan") return SynthCamera::Pan;
+  if (name == "panzoom") return SynthCamera::PanZoom;
+  throw std::invalid_argument("unknown camera '" + name + "' (expected none, pan or panzoom)");
+}
+
+namespace {
+Affine cameraAt(SynthCamera camera, int w, int h, double fps, double frame) {
+  Affine C = Affine::Zero();
+  C(0, 0) = C(1, 1) = 1;
+  if (camera == SynthCamera::None || frame == 0) return C;
+  const double t = frame / fps, k = std::min(w, h) / 256.0;
+  Vec2 d(k * (15 * std::sin(2 * kPi * t / 3) + 7.5 * t), k * 6 * std::sin(2 * kPi * t / 2.1));
+  double sc = 1, ang = 0;
+  if (camera == SynthCamera::PanZoom) {
+    sc = 1 + 0.1 * std::sin(2 * kPi * t / 4);
+    ang = 5 * kPi / 180 * std::sin(2 * kPi * t / 3.3);
+  }
+  Eigen::Matrix2d M = sc * rot(ang);
+  Vec2 c(w / 2.0, h / 2.0);
+  C.leftCols<2>() = M;
+  C.col(2) = c - M * c + d;
+  return C;
+}
+bool isIdentity(const Affine& C) {
+  return C(0, 0) == 1 && C(1, 1) == 1 && C(0, 1) == 0 && C(1, 0) == 0 && C(0, 2) == 0 && C(1, 2) == 0;
+}
+// Sub-frame times of a frame (motion blur: a shutter spanning 60% of a frame).
+std::vector<double> frameTimes(bool blur, int frame) {
+  if (!blur) return {static_cast<double>(frame)};
+  return {frame - 0.24, frame - 0.12, static_cast<double>(frame), frame + 0.12, frame + 0.24};
+}
+}  // namespace
+
+Eigen::Matrix<double, 2, 3> synthCameraAt(const SynthCase& c, double frame) {
+  return cameraAt(c.camera, c.width, c.height, c.fps, frame);
 }
 
 std::string synthMotionName(SynthMotion m) {
@@ -1261,7 +1345,7 @@ Skeleton toSkeleton(const Rig& rig, const Eigen::MatrixX2d& joints, int w, int h
 }  // namespace
 
 namespace {
-cv::Mat coverageAndLabels(const SynthCase& c, int frame, cv::Mat* labels, bool wantCoverage);
+cv::Mat coverageAndLabels(const SynthCase& c, int frame, cv::Mat* labels, bool wantCoverage, const Affine& camera);
 }  // namespace
 
 SynthCase makeSynthCase(const SynthOptions& opt) {
@@ -1321,6 +1405,7 @@ SynthCase makeSynthCase(const SynthOptions& opt) {
   c.noiseSigma = opt.noiseSigma.value_or(rng.uni(0.0, 4.0));
   c.motionBlur = opt.motionBlur.value_or(rng.chance(0.5));
   c.sketchTransparent = opt.transparentSketch.value_or(rng.chance(0.25));
+  c.camera = opt.camera;
   double mirror = (opt.kind == SynthKind::Biped || c.variant == "tree" || c.variant == "plant") ? 1.0 : rng.sign();
 
   // Characters: the sketch (marker drawing) and the video one (flat or photo),
@@ -1415,7 +1500,22 @@ SynthCase makeSynthCase(const SynthOptions& opt) {
   finishTextures(vc, vp.k * maxScale * ss, vp.k, rng.g(), paper);
   scene->sketchChar = sk;
   scene->videoChar = vc;
-  scene->background = makeBackground(vw, vh, c.background, rng);
+  // The background covers what the camera ever sees (the image corners
+  // taken back to the world through C^-1 at every sub-frame time).
+  cv::Rect bgRect(0, 0, vw, vh);
+  for (int f = 0; c.camera != SynthCamera::None && f < c.frames; ++f) {
+    for (double t : frameTimes(true, f)) {
+      Affine C = cameraAt(c.camera, vw, vh, c.fps, t);
+      Eigen::Matrix2d Mi = C.leftCols<2>().inverse();
+      for (Vec2 q : {Vec2(0, 0), Vec2(vw, 0), Vec2(0, vh), Vec2(vw, vh)}) {
+        Vec2 p = Mi * (q - C.col(2));
+        cv::Rect r(static_cast<int>(std::floor(p.x())) - 3, static_cast<int>(std::floor(p.y())) - 3, 6, 6);
+        bgRect |= r;
+      }
+    }
+  }
+  scene->bgRect = bgRect;
+  scene->background = makeBackground(vw, vh, c.background, rng, bgRect, mix64(opt.seed ^ 0x5EEDCA3E7Aull));
   scene->noiseSeed = rng.g();
 
   // The sketch image, mask and skeleton.
@@ -1457,12 +1557,15 @@ SynthCase makeSynthCase(const SynthOptions& opt) {
   int nj = vc.rig.count();
   for (int f = 0; f < c.frames; ++f) {
     cv::Mat labels;
-    cv::Mat cov = coverageAndLabels(c, f, &labels, f == 0);
+    // Visibility in the world (the camera does not change what covers what).
+    cv::Mat cov = coverageAndLabels(c, f, &labels, f == 0, cameraAt(SynthCamera::None, vw, vh, c.fps, 0));
     Posed ps = posePoints(vc, vp, poses[f]);
     Eigen::MatrixX2d P(nj, 2);
     std::vector<bool> vis(nj, true);
+    const Affine C = cameraAt(c.camera, vw, vh, c.fps, f);
+    c.cameraPath.push_back(C);
     for (int j = 0; j < nj; ++j) {
-      P.row(j) = ps.joints[j].transpose();
+      P.row(j) = apply(C, ps.joints[j]).transpose();
       int px = static_cast<int>(std::floor(ps.joints[j].x())), py = static_cast<int>(std::floor(ps.joints[j].y()));
       if (px < 0 || py < 0 || px >= vw || py >= vh) {
         vis[j] = false;
@@ -1513,14 +1616,17 @@ SynthCase makeSynthCase(const SynthOptions& opt) {
 
 namespace {
 // Coverage (when wanted) and labels of the video character on a frame.
-cv::Mat coverageAndLabels(const SynthCase& c, int frame, cv::Mat* labels, bool wantCoverage) {
+cv::Mat coverageAndLabels(const SynthCase& c, int frame, cv::Mat* labels, bool wantCoverage, const Affine& camera) {
   if (!c.scene) throw std::invalid_argument("synth case has no scene");
   const SynthScene& s = *c.scene;
   Pose pose = motionPose(s.videoChar, s.motion, frame);
   Posed ps = posePoints(s.videoChar, s.videoPlace, pose);
+  const bool moved = !isIdentity(camera);
+  if (moved)
+    for (Affine& a : ps.partAffine) a = compose(camera, a);
   Layer canvas;
   rasterise(s.videoChar, ps.partAffine, s.videoPxPerUnit, s.ss, cv::Size(c.width * s.ss, c.height * s.ss), canvas,
-            labels != nullptr, wantCoverage);
+            labels != nullptr, wantCoverage, moved ? std::sqrt(std::abs(camera.leftCols<2>().determinant())) : 1.0);
   if (labels) *labels = sampleLabels(canvas.labels, s.ss, cv::Size(c.width, c.height));
   if (!wantCoverage) return {};
   return downsample(canvas, s.ss, cv::Size(c.width, c.height)).alpha;
@@ -1528,7 +1634,8 @@ cv::Mat coverageAndLabels(const SynthCase& c, int frame, cv::Mat* labels, bool w
 }  // namespace
 
 cv::Mat renderSynthCoverage(const SynthCase& c, int frame, cv::Mat* labels) {
-  return coverageAndLabels(c, frame, labels, true);
+  if (frame < 0 || frame >= c.frames) throw std::invalid_argument("frame out of range");
+  return coverageAndLabels(c, frame, labels, true, synthCameraAt(c, frame));
 }
 
 cv::Mat renderSynthFrame(const SynthCase& c, int frame) {
@@ -1537,9 +1644,13 @@ cv::Mat renderSynthFrame(const SynthCase& c, int frame) {
   const SynthScene& s = *c.scene;
   cv::Size canvasSize(c.width * s.ss, c.height * s.ss);
   // Sub-frame times for motion blur (shutter spanning 60% of a frame).
-  std::vector<double> times = {static_cast<double>(frame)};
-  if (c.motionBlur) times = {frame - 0.24, frame - 0.12, static_cast<double>(frame), frame + 0.12, frame + 0.24};
+  std::vector<double> times = frameTimes(c.motionBlur, frame);
   cv::Mat accC = cv::Mat::zeros(c.height, c.width, CV_32FC3), accA = cv::Mat::zeros(c.height, c.width, CV_32FC1);
+  // With a camera the background moves too: accB sums background x (1 - alpha)
+  // over the sub-frame times.
+  const bool camera = c.camera != SynthCamera::None;
+  cv::Mat accB;
+  if (camera) accB = cv::Mat::zeros(c.height, c.width, CV_32FC3);
   // Blurred frames average 5 renders without supersampling (the average
   // smooths the edges already); sharp frames are supersampled.
   int ss = c.motionBlur ? 1 : s.ss;
@@ -1547,27 +1658,55 @@ cv::Mat renderSynthFrame(const SynthCase& c, int frame) {
   for (double t : times) {
     Pose pose = motionPose(s.videoChar, s.motion, t);
     Posed ps = posePoints(s.videoChar, s.videoPlace, pose);
+    const Affine C = synthCameraAt(c, t);
+    const bool moved = !isIdentity(C);
+    if (moved)
+      for (Affine& a : ps.partAffine) a = compose(C, a);
     Layer canvas;
-    rasterise(s.videoChar, ps.partAffine, s.videoPxPerUnit, ss, canvasSize, canvas, false, true);
+    rasterise(s.videoChar, ps.partAffine, s.videoPxPerUnit, ss, canvasSize, canvas, false, true,
+              moved ? std::sqrt(std::abs(C.leftCols<2>().determinant())) : 1.0);
     Layer l = downsample(canvas, ss, cv::Size(c.width, c.height));
     cv::Mat fc, fa;
     l.colour.convertTo(fc, CV_32FC3);
     l.alpha.convertTo(fa, CV_32FC1);
     accC += fc;
     accA += fa;
+    if (camera) {
+      // The background seen through C (OpenCV's pixel centres are at integer
+      // positions, ours at +0.5): image u = A (q + o + 0.5) + d - 0.5 for
+      // background pixel q, o = the background's origin in the world.
+      cv::Mat view;
+      const cv::Rect& r = s.bgRect;
+      if (!moved) {
+        view = s.background(cv::Rect(-r.x, -r.y, c.width, c.height));
+      } else {
+        Eigen::Vector2d o(r.x + 0.5, r.y + 0.5);
+        Eigen::Vector2d tt = C.leftCols<2>() * o + C.col(2) - Eigen::Vector2d(0.5, 0.5);
+        cv::Mat M = (cv::Mat_<double>(2, 3) << C(0, 0), C(0, 1), tt.x(), C(1, 0), C(1, 1), tt.y());
+        cv::warpAffine(s.background, view, M, cv::Size(c.width, c.height), cv::INTER_CUBIC, cv::BORDER_REFLECT);
+      }
+      cv::Mat vb;
+      view.convertTo(vb, CV_32FC3);
+      cv::Mat w1;
+      cv::Mat one(fa.size(), CV_32FC1, cv::Scalar(1.0));
+      cv::subtract(one, fa * (1.0 / 255.0), w1);
+      cv::Mat w3;
+      cv::merge(std::vector<cv::Mat>{w1, w1, w1}, w3);
+      accB += vb.mul(w3);
+    }
   }
   double inv = 1.0 / times.size();
   cv::Mat out(c.height, c.width, CV_8UC4);
   Rng noise(mix64(s.noiseSeed + static_cast<std::uint64_t>(frame)));
   for (int y = 0; y < c.height; ++y) {
-    const auto* bg = s.background.ptr<cv::Vec3b>(y);
+    const auto* bg = camera ? nullptr : s.background.ptr<cv::Vec3b>(y);
     const auto* cc = accC.ptr<cv::Vec3f>(y);
     const float* aa = accA.ptr<float>(y);
     auto* o = out.ptr<cv::Vec4b>(y);
     for (int x = 0; x < c.width; ++x) {
       double a = aa[x] * inv / 255.0;
       for (int k = 0; k < 3; ++k) {
-        double v = bg[x][k] * (1 - a) + cc[x][k] * inv;
+        double v = camera ? (accB.at<cv::Vec3f>(y, x)[k] + cc[x][k]) * inv : bg[x][k] * (1 - a) + cc[x][k] * inv;
         if (c.noiseSigma > 0) {
           // Approximately normal camera noise: sum of four 16-bit uniforms
           // from one draw (Irwin-Hall, variance 1/3 before scaling).
@@ -1600,6 +1739,7 @@ std::string synthCaseJson(const SynthCase& c) {
   j["video"] = {{"width", c.width}, {"height", c.height}, {"fps", c.fps}, {"frames", c.frames}};
   j["sketch"] = {{"width", c.sketch.cols}, {"height", c.sketch.rows}, {"transparent", c.sketchTransparent}};
   j["background"] = c.background;
+  if (c.camera != SynthCamera::None) j["camera"] = synthCameraName(c.camera);
   j["noise_sigma"] = c.noiseSigma;
   j["motion_blur"] = c.motionBlur;
   j["supersample"] = c.options.supersample;

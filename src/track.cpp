@@ -1,6 +1,14 @@
 // Stage 6: skeleton tracking (see track.h for the method in brief).
 //
 // Per frame:
+//  0. a moving camera is compensated (cameraMotion; compensate()): the camera's
+//     similarity C_f from frame 0 is estimated from the background
+//     (camera_motion.h: frame 0's corners away from the character, LK into
+//     the frame warped back by the constant-velocity prediction, RANSAC
+//     similarity on the residual; the previous frame's corners, chained, when
+//     frame 0's background is out of view), the frame is warped into frame
+//     0's camera and everything below runs as for a still camera; the joints
+//     are mapped back by C_f. A still camera costs the estimate only (no warp);
 //  1. live points move by frame-to-frame flow (DIS dense flow in Best, pyramidal
 //     LK in Fast); points failing the forward-backward check are lost;
 //  2. each joint is placed by a Cauchy-IRLS local affine fit (frame-0 position ->
@@ -71,6 +79,23 @@
 // 0.790, but at 100 biped OA 0.828 -> 0.816); an edge point taking the nearest
 // region within 1 px instead of 3 (quadruped OA 0.773; 5 px: same as 3).
 //
+// Session 7 (issue 10, moving camera; quality bench --camera, seeds 1-10,
+// 48 frames, Best <delta>avg/OA/AJ): camera compensation took pan+zoom+roll
+// (--camera panzoom) from 0.804/0.811/0.696 to 0.813/0.813/0.703 (biped 4,
+// a jump, 0.03 -> 0.6: lost for good without, the re-detection and the
+// re-match against frame 0 do not model the zoom), seeds 11-20 0.836/0.815/
+// 0.719 -> 0.842/0.825/0.726 (300 corners, LK 21 x 21 on 4 levels); Fast
+// 0.758/0.701/0.605 -> 0.767/0.717/0.617; the still camera unchanged or
+// better (Best 0.855/0.850/0.750 -> 0.857/0.853/0.752). Camera error (--dump steps.csv cam_err) <= 0.2 px at 256 px
+// scale once the residual to the prediction is kept however small (a
+// "still" residual dropped accumulated up to 0.75 px through the
+// prediction). Still below the still camera: the camera's own motion blur
+// and zoom change the picture. Dropped: losing live points the camera no
+// longer sees (no change on four cases); bilinear instead of bicubic warp
+// (same mean, 0.814 vs 0.815). Cost at 512 (Fast, one core, still camera):
+// 300 corners with LK 21 x 21 on 4 levels doubled a step (7.2 -> 14.5 ms);
+// 150 corners, 15 x 15 on 3 levels: 10.0 ms.
+//
 // Measured and dropped (synthetic benchmark, 12 cases): a trunk translation +
 // rotation search against frame 0 (slides on flat-coloured trunks: -0.06
 // <delta>avg), the coarse shift in Fast (-0.07), offline smoothing with
@@ -84,6 +109,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <stdexcept>
+
+
 
 #include "sketchanim/error.h"
 
@@ -120,6 +147,29 @@ cv::Vec2f sampleFlow(const cv::Mat& flow, float x, float y) {
   const cv::Vec2f a = flow.at<cv::Vec2f>(y0, x0), b = flow.at<cv::Vec2f>(y0, x1);
   const cv::Vec2f c = flow.at<cv::Vec2f>(y1, x0), d = flow.at<cv::Vec2f>(y1, x1);
   return (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + d * fx) * fy;
+}
+
+Vec2 applySim(const Similarity2& S, const Vec2& p) { return S.leftCols<2>() * p + S.col(2); }
+Similarity2 composeSim(const Similarity2& a, const Similarity2& b) {  // a after b
+  Similarity2 r;
+  r.leftCols<2>() = a.leftCols<2>() * b.leftCols<2>();
+  r.col(2) = a.leftCols<2>() * b.col(2) + a.col(2);
+  return r;
+}
+Similarity2 invertSim(const Similarity2& a) {
+  Similarity2 r;
+  Mat2 Mi = a.leftCols<2>().inverse();
+  r.leftCols<2>() = Mi;
+  r.col(2) = -Mi * a.col(2);
+  return r;
+}
+bool isIdentitySim(const Similarity2& a) { return a == identitySimilarity(); }
+/// The farthest a similarity moves a corner of a w x h image.
+double cornerMotion(const Similarity2& S, cv::Size size) {
+  double worst = 0;
+  for (Vec2 c : {Vec2(0, 0), Vec2(size.width, 0), Vec2(0, size.height), Vec2(size.width, size.height)})
+    worst = std::max(worst, (applySim(S, c) - c).norm());
+  return worst;
 }
 
 /// Rotation part of a 2x2 matrix (closest rotation, via the polar decomposition).
@@ -168,6 +218,16 @@ struct SkeletonTracker::Impl {
   int lastAgree = 0;           // agreeing live points at the last step (diagnostic)
   bool lastRedetected = false;  // re-detection adopted at the last step (diagnostic)
   int redetectWait = 1, redetectNext = 0;  // back-off after failed attempts
+
+  // Camera compensation (opt.cameraMotion): the points and joints live in
+  // frame 0's camera; cam maps them into the current frame (work pixels).
+  bool cameraOn = false;
+  Similarity2 cam = identitySimilarity(), camPrev = identitySimilarity();
+  CameraMotionStatus camStatus = CameraMotionStatus::Still;
+  std::vector<cv::Point2f> bgCorners0;  // frame-0 background corners (work pixels)
+  cv::Mat prevRaw;                      // the previous frame as it came (work grey)
+  double camMargin = 8;                 // work pixels
+  static constexpr int kMaskCell = 4;   // the character mask's cell (work pixels)
 
   // Joint neighbourhoods.
   struct Nbr {
@@ -238,6 +298,137 @@ struct SkeletonTracker::Impl {
     samplePoints(mask0);
     visBone = bone;
     if (opt.visibilityByRegion) ownerByRegion(frame0, mask0);
+    if (opt.cameraMotion && !p0.empty()) {
+      float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+      for (const auto& p : p0) x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+      camMargin = opt.cameraMargin * std::max(x1 - x0, y1 - y0) + 4;
+      cv::Mat near = characterMask(identitySimilarity()), allowed;
+      cv::resize(near, allowed, workSize, 0, 0, cv::INTER_NEAREST);
+      if (!mask0.empty()) {
+        cv::Mat m, grown;
+        if (scale != 1.0) cv::resize(mask0, m, workSize, 0, 0, cv::INTER_NEAREST);
+        else m = mask0;
+        int r = int(std::ceil(camMargin));
+        cv::dilate(m > 127, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+        allowed |= grown;
+      }
+      allowed = allowed == 0;
+      bgCorners0 = backgroundCorners(gray0, allowed, opt.camera);
+      // A flat background: nothing to measure the camera by (and little
+      // for a moving camera to disturb).
+      cameraOn = int(bgCorners0.size()) >= opt.camera.minCorners && spread(bgCorners0);
+      prevRaw = gray0;
+    }
+  }
+
+  /// Whether corners span enough of the image (cameraSpread of its width
+  /// and height) to tell the camera's motion from a moving object's.
+  bool spread(const std::vector<cv::Point2f>& pts) const {
+    if (pts.empty()) return false;
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (const auto& p : pts) x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+    return x1 - x0 >= opt.cameraSpread * workSize.width && y1 - y0 >= opt.cameraSpread * workSize.height;
+  }
+
+  /// Where the character is, mapped by S (its points: live at their
+  /// positions, lost at their predictions; and the joints), grown by
+  /// camMargin, on a grid of kMaskCell work pixels (255 inside).
+  cv::Mat characterMask(const Similarity2& S) const {
+    const int f = kMaskCell;
+    cv::Mat m = cv::Mat::zeros((workSize.height + f - 1) / f, (workSize.width + f - 1) / f, CV_8UC1);
+    const int r = std::max(1, int(std::ceil(camMargin / f)));
+    // The cells holding points, grown by a disc of radius r (one dilation:
+    // the union of the discs about each point's cell, at a fraction of the
+    // cost of drawing them).
+    cv::Mat seeds = cv::Mat::zeros(m.size(), CV_8UC1);
+    for (size_t i = 0; i < cur.size(); ++i) {
+      Vec2 q = alive[i] ? Vec2(cur[i].x, cur[i].y) : predict(int(i));
+      if (!q.allFinite()) continue;
+      Vec2 c = applySim(S, q) / f;
+      int cx = int(std::floor(c.x())), cy = int(std::floor(c.y()));
+      if (cx >= 0 && cy >= 0 && cx < m.cols && cy < m.rows) seeds.at<unsigned char>(cy, cx) = 255;
+    }
+    cv::Mat disc = cv::Mat::zeros(2 * r + 1, 2 * r + 1, CV_8UC1);
+    cv::circle(disc, cv::Point(r, r), r, 1, cv::FILLED);
+    cv::dilate(seeds, m, disc);
+    // The bones too (the points lie near the joints only).
+    for (int k = 0; k < skel.boneCount(); ++k) {
+      Vec2 a = applySim(S, pos[skel.bones(k, 0)]) / f, c = applySim(S, pos[skel.bones(k, 1)]) / f;
+      if (!a.allFinite() || !c.allFinite()) continue;
+      cv::line(m, cv::Point(int(std::floor(a.x())), int(std::floor(a.y()))),
+               cv::Point(int(std::floor(c.x())), int(std::floor(c.y()))), 255, 2 * r + 1);
+    }
+    return m;
+  }
+
+  /// The camera for this frame (work grey as it came): updates cam and
+  /// returns the frame in frame 0's camera (the frame itself when still).
+  cv::Mat compensate(const cv::Mat& raw) {
+    if (!cameraOn) return raw;
+    Similarity2 pred = composeSim(composeSim(cam, invertSim(camPrev)), cam);  // constant velocity
+    const cv::Mat near = characterMask(cam);  // the character in the previous frame's image
+    // The residual to the prediction is kept however small (a still
+    // residual left out accumulates through the prediction); stillness is
+    // decided on the camera itself below.
+    CameraMotionOptions co = opt.camera;
+    co.minMotion = 0;
+    auto warp = [&](const Similarity2& S) {
+      if (isIdentitySim(S)) return raw;
+      cv::Mat out;
+      cv::warpAffine(raw, out, similarityToCv(S), workSize, cv::INTER_CUBIC | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+      return out;
+    };
+    // Frame 0's corners in view (by the prediction P) and away from the
+    // character, tracked into the frame warped back by P.
+    auto anchored = [&](const Similarity2& P, cv::Mat& warped) {
+      std::vector<cv::Point2f> use;
+      const float edge = 4.f;
+      for (const auto& p : bgCorners0) {
+        Vec2 q = applySim(P, Vec2(p.x, p.y));
+        if (q.x() < edge || q.y() < edge || q.x() > workSize.width - edge || q.y() > workSize.height - edge) continue;
+        int cx = std::clamp(int(q.x()) / kMaskCell, 0, near.cols - 1), cy = std::clamp(int(q.y()) / kMaskCell, 0, near.rows - 1);
+        if (near.at<unsigned char>(cy, cx)) continue;
+        use.push_back(p);
+      }
+      warped = warp(P);
+      if (!spread(use)) return CameraMotionResult{};
+      return estimateCameraMotion(gray0, use, warped, co);
+    };
+    cv::Mat predicted;
+    CameraMotionResult r = anchored(pred, predicted);
+    if (r.status == CameraMotionStatus::Unreliable && !(pred == cam)) {
+      // A jerk: the previous frame's camera instead of the extrapolation.
+      cv::Mat w2;
+      CameraMotionResult r2 = anchored(cam, w2);
+      if (r2.status != CameraMotionStatus::Unreliable) pred = cam, predicted = w2, r = r2;
+    }
+    Similarity2 next = cam;
+    bool found = r.status != CameraMotionStatus::Unreliable;
+    if (r.status == CameraMotionStatus::Moved) {
+      next = composeSim(pred, r.similarity);
+    } else if (r.status == CameraMotionStatus::Still) {
+      next = pred;
+    } else {
+      // Frame 0's background out of view (or hidden): the previous frame's
+      // corners, chained.
+      cv::Mat away = near == 0, allowed;
+      cv::resize(away, allowed, workSize, 0, 0, cv::INTER_NEAREST);
+      std::vector<cv::Point2f> corners = backgroundCorners(prevRaw, allowed, opt.camera);
+      CameraMotionOptions cf = co;
+      cf.lkWindow = std::max(co.lkWindow, 21);
+      cf.lkLevels = std::max(co.lkLevels, 4);
+      CameraMotionResult r2 = spread(corners) ? estimateCameraMotion(prevRaw, corners, raw, cf) : CameraMotionResult{};
+      found = r2.status != CameraMotionStatus::Unreliable;
+      if (r2.status == CameraMotionStatus::Moved) next = composeSim(r2.similarity, cam);
+    }
+    if (cornerMotion(next, workSize) < opt.camera.minMotion) next = identitySimilarity();
+    camStatus = isIdentitySim(next) ? CameraMotionStatus::Still
+                                    : (found ? CameraMotionStatus::Moved : CameraMotionStatus::Unreliable);
+    camPrev = cam;
+    cam = next;
+    prevRaw = raw;
+    if (isIdentitySim(cam)) return raw;
+    return cam == pred ? predicted : warp(cam);
   }
 
   /// Which part each point shows, for visibility: frame 0 (work size,
@@ -1194,7 +1385,7 @@ struct SkeletonTracker::Impl {
     st.visible = vis;
     for (int j = 0; j < J; ++j) {
       // Tracks stay inside the frame; a joint pushed out of it is hidden.
-      Vec2 q = pos[j] / scale;
+      Vec2 q = applySim(cam, pos[j]) / scale;
       Vec2 c(std::clamp(q.x(), 0.0, double(frameSize.width)), std::clamp(q.y(), 0.0, double(frameSize.height)));
       if (c != q) st.visible[j] = false;
       st.positions.row(j) = c.transpose();
@@ -1202,12 +1393,16 @@ struct SkeletonTracker::Impl {
     st.livePoints = int(std::count(alive.begin(), alive.end(), 1));
     st.agreeingPoints = lastAgree;
     st.redetected = lastRedetected;
+    st.camera = cam;
+    st.camera.col(2) /= scale;
+    st.cameraStatus = camStatus;
     return st;
   }
 
   TrackStep step(const cv::Mat& bgr) {
     cv::Mat gray = toWorkGray(bgr);
     if (gray.size() != workSize) throw std::invalid_argument("SkeletonTracker: frame size changed");
+    gray = compensate(gray);
     ++frame;
     lastAgree = 0;
     lastRedetected = false;

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cstring>
 #include <opencv2/imgproc.hpp>
@@ -161,6 +163,79 @@ TEST(Synth, TruthIsConsistent) {
     }
   }
   EXPECT_GT(hiddenSeen, 0) << "no case has an occluded joint";
+}
+
+// A moving camera (issue 10): identity at frame 0 (same truth, mask and
+// picture as without), truth moved by C_f, visibility and world motion
+// unchanged, coverage drawn through the camera, real background where the
+// camera reveals new area.
+TEST(Synth, CameraMovesTheTruthByItsSimilarity) {
+  for (SynthKind k : {SynthKind::Biped, SynthKind::Quadruped}) {
+    SynthOptions o = small(4, k);
+    o.frames = 30;
+    o.fps = 12;
+    o.background = 2;  // noise texture: no blur, content everywhere
+    o.noiseSigma = 0;
+    o.motionBlur = false;
+    SynthCase still = makeSynthCase(o);
+    for (SynthCamera cam : {SynthCamera::Pan, SynthCamera::PanZoom}) {
+      o.camera = cam;
+      SynthCase c = makeSynthCase(o);
+      ASSERT_EQ(c.frames, still.frames);
+      ASSERT_EQ(c.cameraPath.size(), std::size_t(c.frames));
+      EXPECT_EQ(skeletonToJson(c.videoSkeleton), skeletonToJson(still.videoSkeleton));
+      EXPECT_TRUE(sameMat(c.frameMask, still.frameMask));
+      EXPECT_TRUE(c.cameraPath[0].isApprox(Eigen::Matrix<double, 2, 3>::Identity()));
+      // Frame 0: the same picture (up to float rounding of the composite).
+      cv::Mat d;
+      cv::absdiff(renderSynthFrame(c, 0), renderSynthFrame(still, 0), d);
+      double mx;
+      cv::minMaxLoc(d.reshape(1), nullptr, &mx);
+      EXPECT_LE(mx, 1.0);
+      double maxMove = 0;
+      for (int f = 0; f < c.frames; ++f) {
+        const Eigen::Matrix<double, 2, 3>& C = c.cameraPath[f];
+        EXPECT_TRUE(C.isApprox(synthCameraAt(c, f)));
+        EXPECT_EQ(c.tracks.visible[f], still.tracks.visible[f]);
+        for (int j = 0; j < c.tracks.jointCount(); ++j) {
+          Eigen::Vector2d w = still.tracks.positions[f].row(j).transpose();
+          Eigen::Vector2d q = C.leftCols<2>() * w + C.col(2);
+          EXPECT_LT((c.tracks.positions[f].row(j).transpose() - q).norm(), 1e-9);
+          maxMove = std::max(maxMove, (q - w).norm());
+        }
+        if (cam == SynthCamera::PanZoom && f > 0) {
+          double sc = std::sqrt(C.leftCols<2>().determinant());
+          EXPECT_GT(std::abs(sc - 1) + std::abs(C(1, 0)), 1e-4) << "frame " << f;
+        }
+      }
+      EXPECT_GT(maxMove, 10.0);
+      // Coverage through the camera: the still coverage warped by C_f.
+      const int f = c.frames - 1;
+      const Eigen::Matrix<double, 2, 3>& C = c.cameraPath[f];
+      cv::Mat M = (cv::Mat_<double>(2, 3) << C(0, 0), C(0, 1), C(0, 2) + 0.5 * (C(0, 0) + C(0, 1)) - 0.5, C(1, 0),
+                   C(1, 1), C(1, 2) + 0.5 * (C(1, 0) + C(1, 1)) - 0.5);
+      cv::Mat warped, cov = renderSynthCoverage(c, f), a, b;
+      cv::warpAffine(renderSynthCoverage(still, f), warped, M, cov.size());
+      cv::threshold(cov, a, 127, 255, cv::THRESH_BINARY);
+      cv::threshold(warped, b, 127, 255, cv::THRESH_BINARY);
+      double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
+      EXPECT_GT(inter / uni, 0.95);
+      // Revealed area: real content, no replicated border (the noise
+      // texture differs between neighbouring columns and rows).
+      cv::Mat g;
+      cv::cvtColor(renderSynthFrame(c, f), g, cv::COLOR_BGRA2GRAY);
+      for (cv::Rect r : {cv::Rect(0, 0, 1, g.rows), cv::Rect(g.cols - 1, 0, 1, g.rows)}) {
+        cv::Rect r2 = r + cv::Point(r.x == 0 ? 1 : -1, 0);
+        EXPECT_GT(cv::norm(g(r), g(r2), cv::NORM_L1), 0.0);
+      }
+    }
+  }
+}
+
+TEST(Synth, CameraNames) {
+  for (SynthCamera cam : {SynthCamera::None, SynthCamera::Pan, SynthCamera::PanZoom})
+    EXPECT_EQ(parseSynthCamera(synthCameraName(cam)), cam);
+  EXPECT_THROW(parseSynthCamera("dolly"), std::invalid_argument);
 }
 
 TEST(Synth, SketchPosesKeepSketchBoneLengthsAtFrameZero) {

@@ -6,13 +6,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "sketchanim/metrics.h"
 #include "sketchanim/skeleton.h"
+#include "sketchanim/synth.h"
 #include "sketchanim/tracks.h"
 #include "test_util.h"
 
@@ -326,6 +329,98 @@ TEST_P(TrackModes, LostAfterATeleportAndReDetected) {
   o.redetect = false;
   Tracks lost = trackFrames(c.skel, frames, c.mask0, 10, o);
   EXPECT_GT((lost.positions[9].row(0) - truth[9].row(0)).norm(), 20.0);
+}
+
+// A hand-held camera: the world (a textured background larger than the
+// view, the character) seen through a similarity per frame that pans,
+// zooms in by 18% and rolls by 4.5 degrees, while the character drifts.
+struct CameraClip {
+  std::vector<cv::Mat> frames;
+  std::vector<Eigen::MatrixX2d> truth;
+  std::vector<cv::Mat> camera;  // frame 0 view -> frame f view
+};
+CameraClip handHeld(Character& c, int frames) {
+  enlarge(c, cv::Size(240, 220), cv::Mat());
+  const int pad = 60;
+  const cv::Size world(c.size.width + 2 * pad, c.size.height + 2 * pad);
+  const cv::Mat bg = texture(world, 41, 2.5);
+  auto compose = [](const cv::Mat& a, const cv::Mat& b) {  // a after b
+    cv::Mat A = cv::Mat::eye(3, 3, CV_64F), B = cv::Mat::eye(3, 3, CV_64F);
+    a.copyTo(A(cv::Rect(0, 0, 3, 2)));
+    b.copyTo(B(cv::Rect(0, 0, 3, 2)));
+    return cv::Mat(A * B)(cv::Rect(0, 0, 3, 2)).clone();
+  };
+  CameraClip clip;
+  for (int f = 0; f < frames; ++f) {
+    cv::Mat m = rigid(0, {}, {0.5 * f, 0});
+    cv::Mat toWorld = compose(rigid(0, {}, {pad, pad}), m);
+    cv::Mat big = composite(bg, {c.body, c.arm}, {toWorld, toWorld});
+    // Zoom and roll about the character's middle (82, 80), then pan.
+    const double s = 1 + 0.012 * f, a = 0.3 * M_PI / 180 * f, px = 1.5 * f, py = -0.8 * f;
+    cv::Mat C = rigid(a, {}, {});
+    C(cv::Rect(0, 0, 2, 2)) *= s;
+    C.at<double>(0, 2) = 82 - (C.at<double>(0, 0) * 82 + C.at<double>(0, 1) * 80) + px;
+    C.at<double>(1, 2) = 80 - (C.at<double>(1, 0) * 82 + C.at<double>(1, 1) * 80) + py;
+    cv::Mat view;
+    cv::warpAffine(big, view, compose(C, rigid(0, {}, {-pad, -pad})), c.size, cv::INTER_LINEAR, cv::BORDER_REFLECT);
+    clip.frames.push_back(view);
+    Eigen::MatrixX2d p = c.skel.joints;
+    for (int j = 0; j < 3; ++j) p.row(j) = apply(C, apply(m, c.skel.joints.row(j).transpose())).transpose();
+    clip.truth.push_back(p);
+    clip.camera.push_back(C);
+  }
+  return clip;
+}
+
+TEST_P(TrackModes, MovingCameraIsMeasuredAndFollowed) {
+  Character c = makeCharacter();
+  const int F = 16;
+  CameraClip clip = handHeld(c, F);
+  TrackOptions o;
+  o.mode = GetParam();
+  Tracks t = trackFrames(c.skel, clip.frames, c.mask0, 10, o);
+  for (int j = 0; j < 3; ++j) EXPECT_LT(maxError(t, clip.truth, j), 2.0) << "joint " << j;
+  // The camera itself: the streaming tracker reports it (frame 0 -> frame f).
+  SkeletonTracker tk(c.skel, clip.frames[0], c.mask0, o);
+  for (int f = 1; f < F; ++f) {
+    TrackStep st = tk.step(clip.frames[f]);
+    EXPECT_EQ(st.cameraStatus, CameraMotionStatus::Moved) << "frame " << f;
+    for (Eigen::Vector2d q : {Eigen::Vector2d(0, 0), Eigen::Vector2d(240, 220)}) {
+      Eigen::Vector2d a = st.camera.leftCols<2>() * q + st.camera.col(2);
+      EXPECT_LT((a - apply(clip.camera[f], q)).norm(), 1.0) << "frame " << f;
+    }
+  }
+  // Off: the identity.
+  o.cameraMotion = false;
+  SkeletonTracker still(c.skel, clip.frames[0], c.mask0, o);
+  EXPECT_TRUE(still.step(clip.frames[5]).camera == identitySimilarity());
+}
+
+// The synthetic benchmark's hand-held camera (pan, zoom +-10%, roll +-5
+// degrees) on a jumping biped (Best): without the compensation the
+// character is lost in the jump and never found again (the re-detection and
+// the re-match against frame 0 do not model the zoom); with it the clip is
+// tracked as under a still camera. Measured: <delta>avg 0.54 vs 0.06.
+TEST(TrackCamera, SyntheticJumpUnderPanZoom) {
+  SynthOptions so;
+  so.seed = 4;
+  so.kind = SynthKind::Biped;
+  so.frames = 30;
+  so.camera = SynthCamera::PanZoom;
+  SynthCase c = makeSynthCase(so);
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < c.frames; ++f) {
+    cv::Mat bgr;
+    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
+    frames.push_back(bgr);
+  }
+  TrackOptions o;
+  TapVidMetrics on = tapVidMetrics(c.tracks, trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps, o));
+  o.cameraMotion = false;
+  TapVidMetrics off = tapVidMetrics(c.tracks, trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps, o));
+  std::printf("<delta>avg %.3f with camera compensation, %.3f without\n", on.positionAccuracy, off.positionAccuracy);
+  EXPECT_GT(on.positionAccuracy, 0.45);
+  EXPECT_GT(on.positionAccuracy, off.positionAccuracy + 0.25);
 }
 
 TEST(TrackVisibility, CoveredByAnotherPartOfTheCharacter) {

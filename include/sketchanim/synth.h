@@ -35,10 +35,22 @@ enum class SynthKind { Biped, Quadruped, Inanimate };
 /// (head nod and tail wag). Inanimate: Sway, Jump (hop, lamp-like).
 enum class SynthMotion { Walk, Trot, Wave, Jump, Sway };
 
+/// Camera paths (issue 10: hand-held footage). The camera is a similarity per
+/// frame, C_f: world (frame-0 image) pixels -> frame-f image pixels, identity
+/// at frame 0. With t = f / fps seconds and k = min(width, height) / 256, the
+/// image content moves by d = k (15 sin(2 pi t / 3) + 7.5 t, 6 sin(2 pi t / 2.1));
+/// PanZoom also zooms by s = 1 + 0.1 sin(2 pi t / 4) and rolls by
+/// 5 sin(2 pi t / 3.3) degrees about the image centre c:
+/// C_f(p) = c + s R (p - c) + d.
+enum class SynthCamera { None, Pan, PanZoom };
+
 /// "biped", "quadruped", "inanimate"; parse throws std::invalid_argument.
 std::string synthKindName(SynthKind kind);
 SynthKind parseSynthKind(const std::string& name);
 std::string synthMotionName(SynthMotion motion);
+/// "none", "pan", "panzoom"; parse throws std::invalid_argument.
+std::string synthCameraName(SynthCamera camera);
+SynthCamera parseSynthCamera(const std::string& name);
 
 /// What to generate. Every optional left empty is drawn from the seed.
 struct SynthOptions {
@@ -59,6 +71,14 @@ struct SynthOptions {
   /// "plant" (5 joints); default drawn from the seed.
   std::optional<std::string> inanimateVariant;
   int supersample = 2;  ///< render at this factor and downsample (antialiasing)
+  /// A moving camera re-shoots the scene (see SynthCamera); None keeps every
+  /// case as it was, pixel for pixel. The background is drawn over the whole
+  /// area the camera sees (real content where it reveals new area), the
+  /// character is drawn in world coordinates through C_f (antialiased as
+  /// ever), the truth positions are C_f(world position) (a joint may leave
+  /// the image; its visibility stays that of the world scene: occlusion by
+  /// the other parts only) and the coverage/labels are those of the frame.
+  SynthCamera camera = SynthCamera::None;
 };
 
 struct SynthScene;  // internal render state (rig, parts, textures, background)
@@ -75,6 +95,10 @@ struct SynthCase {
   int background = 0;        ///< resolved background style (see SynthOptions)
   double noiseSigma = 0;     ///< resolved camera noise
   bool motionBlur = false;   ///< resolved
+  SynthCamera camera = SynthCamera::None;  ///< as given
+  /// The camera per frame (#frames entries, C_f as [A | t], x' = A x + t):
+  /// world (frame-0 image) pixels -> frame-f pixels; identity for None.
+  std::vector<Eigen::Matrix<double, 2, 3>> cameraPath;
 
   cv::Mat sketch;            ///< CV_8UC4 BGRA drawing (alpha 0 outside when transparent)
   bool sketchTransparent = false;
@@ -86,7 +110,8 @@ struct SynthCase {
   /// parts covers the joint's position in frame f.
   Tracks tracks;
   cv::Mat frameMask;         ///< CV_8UC1, 255 inside the character on frame 0
-  /// The sketch skeleton driven by the true motion, per frame (#frames
+  /// The sketch skeleton driven by the true motion as the video shows it
+  /// (camera motion included: from tracks.positions), per frame (#frames
   /// entries, each #J by 2, sketch pixels): every bone keeps its sketch
   /// length and turns by the same signed angle its video bone turned since
   /// frame 0; the root moves by the video root's displacement times the
@@ -100,6 +125,10 @@ struct SynthCase {
 
   std::shared_ptr<const SynthScene> scene;  ///< used by renderSynthFrame
 };
+
+/// The camera of a case at time `frame` (frames; fractional for the motion
+/// blur's sub-frame times), world -> image. Identity for None.
+Eigen::Matrix<double, 2, 3> synthCameraAt(const SynthCase& c, double frame);
 
 /// Generates a case in memory (no I/O). Throws std::invalid_argument for
 /// options out of range (sizes < 64 or > 2048, frames < 2, motion unsuited to

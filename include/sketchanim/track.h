@@ -13,6 +13,10 @@
 // left). When tracking is lost (Best), the whole frame-0 character is
 // searched for over the frame (with rotation) and tracking resumes there.
 //
+// A moving camera (pan, zoom, roll) is compensated: the tracker works in frame
+// 0's camera, each frame warped back by the camera's similarity estimated
+// from the background (see TrackOptions::cameraMotion).
+//
 // Coordinates are pixels of the video frame: origin at the top-left pixel
 // corner, x to the right, y down; points are (x, y).
 //
@@ -25,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "sketchanim/camera_motion.h"
 #include "sketchanim/skeleton.h"
 #include "sketchanim/tracks.h"
 
@@ -177,6 +182,36 @@ struct TrackOptions {
   double maxBoneStretchPerFrame = 0.12;
   /// A bone's length stays within [1/maxBoneScale, maxBoneScale] x its frame-0 length.
   double maxBoneScale = 1.6;
+  /// Camera compensation (hand-held footage: pan, zoom, roll). The tracker
+  /// works in frame 0's camera: every frame, the camera's similarity C_f
+  /// (frame 0 -> frame f) is estimated from the background
+  /// (camera_motion.h): frame 0's corners away from the character (farther
+  /// than cameraMargin x the character's size from its points, now and in
+  /// frame 0), tracked by LK from frame 0 into the frame warped back by the
+  /// prediction from the last two frames (so frame 0 re-anchors the chain
+  /// while enough of its background is in view: no drift); when too few of
+  /// them are in view or agree, corners of the previous frame tracked into
+  /// this one, chained. The frame is warped by C_f^-1, tracked as for a still
+  /// camera, and the joints are mapped back by C_f. A still estimate (no
+  /// image corner moved by camera.minMotion px) is the identity and costs no
+  /// warp; a flat background (fewer than camera.minCorners corners in frame
+  /// 0) turns it off, and so do corners spanning less than cameraSpread of
+  /// the image's width or height (a textured object moving over a flat
+  /// background is not a camera). false: the frames as they are.
+  bool cameraMotion = true;
+  double cameraMargin = 0.08;
+  double cameraSpread = 0.3;
+  /// The estimate's options (camera_motion.h), here 150 corners and LK
+  /// 15 x 15 on 3 levels: the prediction leaves a residual of a few pixels
+  /// (the previous frame's corners, tracked without a prediction, use at
+  /// least 21 x 21 on 4 levels).
+  CameraMotionOptions camera = [] {
+    CameraMotionOptions o;
+    o.maxCorners = 150;
+    o.lkWindow = 15;
+    o.lkLevels = 3;
+    return o;
+  }();
   /// Offline smoothing (frames, Gaussian sigma) applied by trackFrames; the
   /// streaming SkeletonTracker does not smooth (call smoothTracks after).
   double smoothSigma = 0;
@@ -189,6 +224,12 @@ struct TrackStep {
   int livePoints = 0;          ///< tracked points currently alive (diagnostic)
   int agreeingPoints = 0;      ///< live points agreeing with frame 0's grey values (diagnostic; Best)
   bool redetected = false;     ///< the whole-skeleton re-detection was adopted this frame (diagnostic)
+  /// The camera's similarity from frame 0 to this frame (input-frame pixels;
+  /// the identity with TrackOptions::cameraMotion off or a still camera).
+  Similarity2 camera = identitySimilarity();
+  /// How this frame's camera was found: Still (identity or unchanged), Moved,
+  /// Unreliable (kept from the previous frame). Diagnostic.
+  CameraMotionStatus cameraStatus = CameraMotionStatus::Still;
 };
 
 /// Stateful tracker, fed frame by frame. Frame 0 is given to the constructor
