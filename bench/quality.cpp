@@ -714,6 +714,8 @@ int main(int argc, char** argv) {
   bool noCameraMotion = false;
   app.add_flag("--no-camera-motion", noCameraMotion, "With --only-track: TrackOptions::cameraMotion off (no camera compensation)");
   bool noRegion = false, anySibling = false, noLostLook = false;
+  app.add_option("--region-whole-bone", trackBase.regionWholeBoneRatio, "With --only-track: TrackOptions::regionWholeBoneRatio (0: off)");
+  app.add_option("--region-max-reach", trackBase.regionMaxReach, "With --only-track: TrackOptions::regionMaxReach (0: off)");
   app.add_flag("--no-lost-appearance", noLostLook, "With --only-track: TrackOptions::lostAppearanceCheck off");
   app.add_option("--lost-agree-grey", trackBase.lostAgreeGrey, "With --only-track: TrackOptions::lostAgreeGrey");
   app.add_option("--lost-agree-fraction", trackBase.lostAgreeFraction, "With --only-track: TrackOptions::lostAgreeFraction");

@@ -513,6 +513,9 @@ struct SkeletonTracker::Impl {
       double L = (j0[skel.bones(k, 0)] - j0[skel.bones(k, 1)]).norm();
       if (p >= 0 && L > longestLen[p]) longestLen[p] = L, longestChild[p] = k;
     }
+    Vec2 lo = j0[0], hi = j0[0];
+    for (int j = 1; j < J; ++j) lo = lo.cwiseMin(j0[j]), hi = hi.cwiseMax(j0[j]);
+    const double skelDiag = (hi - lo).norm();
     const int er = 3;  // an edge point takes the nearest region within er pixels
     for (size_t i = 0; i < p0.size(); ++i) {
       int x = std::min(workSize.width - 1, int(p0[i].x)), y = std::min(workSize.height - 1, int(p0[i].y));
@@ -534,6 +537,17 @@ struct SkeletonTracker::Impl {
       if (ancestor(mainBone[l], bone[i]) || (sibling && (!opt.regionSiblingLongestOnly || longestChild[pm] == mainBone[l])))
         continue;
       if (secondLen[l] > opt.regionShortRatio * mainLen[l]) continue;  // competing bones: no clear part
+      // A bone of its own size that lies mostly inside the region is part
+      // of it (weak edges merged parts: a painted head and body), not a
+      // short bone under a limb.
+      const double ownLen = (j0[skel.bones(bone[i], 0)] - j0[skel.bones(bone[i], 1)]).norm();
+      if (opt.regionWholeBoneRatio > 0 && ownLen >= opt.regionWholeBoneRatio * mainLen[l] && insideLen(bone[i], l) >= 0.5 * ownLen) continue;
+      // A part is no thicker than regionMaxReach x the character's size: a
+      // point farther from the main bone is in a region that merged parts.
+      double tm = 0;
+      const double dm = segmentDistance(Vec2(p0[i].x, p0[i].y), j0[skel.bones(mainBone[l], 0)],
+                                        j0[skel.bones(mainBone[l], 1)], &tm);
+      if (opt.regionMaxReach > 0 && dm > opt.regionMaxReach * skelDiag) continue;
       if (insideLen(bone[i], l) < opt.regionShortRatio * mainLen[l]) visBone[i] = mainBone[l];
     }
   }

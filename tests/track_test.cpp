@@ -583,6 +583,37 @@ TEST(TrackVisibility, FlatPartWhosePointsDieStaysVisible) {
   EXPECT_FALSE(n.visible[5][0]);
 }
 
+TEST(TrackVisibility, PartsMergedIntoOneRegionKeepTheirPoints) {
+  // A painted character whose parts have no edges between them (one
+  // low-contrast texture): tail, torso and head fall into one region whose
+  // main bone is the long tail. Head and withers points lie far from the
+  // tail (no part is that thick), so they keep their own bones: every joint
+  // is visible. Without that guard and the whole-bone rule the head's
+  // points go to the tail and the head reads as covered.
+  const cv::Size size(240, 180);
+  Layer body;
+  body.colour = texture(size, 41, 4.0);
+  cv::normalize(body.colour, body.colour, 105, 140, cv::NORM_MINMAX);
+  body.mask = cv::Mat::zeros(size, CV_8UC1);
+  const cv::Point2d tail(20, 100), hips(140, 100), withers(190, 100), head(215, 75);
+  cv::line(body.mask, tail, hips, 255, 21);
+  cv::line(body.mask, hips, withers, 255, 37);
+  cv::line(body.mask, withers, head, 255, 29);
+  Skeleton s = makeSkeleton({{tail.x, tail.y}, {hips.x, hips.y}, {withers.x, withers.y}, {head.x, head.y}},
+                            {{0, 1}, {1, 2}, {2, 3}}, size.width, size.height);
+  cv::Mat bg(size, CV_8UC3, cv::Scalar(235, 235, 235));
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < 10; ++f) frames.push_back(composite(bg, {body}, {rigid(0, {}, {1.0 * f, 0.5 * f})}));
+  TrackOptions o;
+  Tracks t = trackFrames(s, frames, body.mask, 10, o);
+  for (int f = 1; f < 10; ++f)
+    for (int j = 0; j < 4; ++j) EXPECT_TRUE(t.visible[f][j]) << "frame " << f << " joint " << j;
+  o.regionMaxReach = 0;
+  o.regionWholeBoneRatio = 0;
+  Tracks n = trackFrames(s, frames, body.mask, 10, o);
+  EXPECT_FALSE(n.visible[5][3]);
+}
+
 TEST(TrackSmooth, KeepsFrameZeroAndConstantVelocityAndReducesNoise) {
   Tracks t;
   t.width = t.height = 100;

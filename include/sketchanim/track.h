@@ -140,6 +140,16 @@ struct TrackOptions {
   /// the shared joint (the torso keeps the shoulders; a neck drawn over them
   /// does not). false: every sibling keeps them.
   bool regionSiblingLongestOnly = true;
+  /// A point's bone at least regionWholeBoneRatio x the main bone's length
+  /// inside the region, with half its own length or more inside, keeps the
+  /// point: edges too weak to separate parts (a painted head and body in one
+  /// region) do not hand a whole bone's points to the region's main bone.
+  /// 0 turns it off.
+  double regionWholeBoneRatio = 0.35;
+  /// A point farther than regionMaxReach x the frame-0 skeleton's box
+  /// diagonal from its region's main bone keeps its own bone (no part is
+  /// that thick: the region merged several). 0 turns it off.
+  double regionMaxReach = 0.2;
   /// Whole-skeleton re-detection (Best; Fast only with redetectInFast) when tracking is lost (fewer
   /// than redetectBelow x the sampled points live and agree with frame 0's
   /// grey values; failed attempts back off, 1, 2, 4 .. redetectMaxWait
