@@ -79,12 +79,7 @@ void BM_SegmentFrame512StillCamera(benchmark::State& state) {
   so.frames = 30;
   so.background = 3;
   SynthCase c = makeSynthCase(so);
-  std::vector<cv::Mat> frames;
-  for (int f = 0; f < c.frames; f += 3) {
-    cv::Mat bgr;
-    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
-    frames.push_back(bgr);
-  }
+  std::vector<cv::Mat> frames = renderSynthFramesBgr(c, 3);
   for (auto _ : state) benchmark::DoNotOptimize(segmentFrame(frames[0], c.videoSkeleton, frames).mask.data);
 }
 BENCHMARK(BM_SegmentFrame512StillCamera)->Unit(benchmark::kMillisecond);

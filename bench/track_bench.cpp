@@ -49,11 +49,7 @@ const Clip& clip(int side, SynthCamera camera = SynthCamera::None) {
   Clip k;
   k.skel = c.videoSkeleton;
   k.mask = c.frameMask;
-  for (int f = 0; f < c.frames; ++f) {
-    cv::Mat bgr;
-    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
-    k.frames.push_back(bgr);
-  }
+  k.frames = renderSynthFramesBgr(c);
   return cache.emplace(key, std::move(k)).first->second;
 }
 

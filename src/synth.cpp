@@ -1722,6 +1722,17 @@ cv::Mat renderSynthFrame(const SynthCase& c, int frame) {
   return out;
 }
 
+std::vector<cv::Mat> renderSynthFramesBgr(const SynthCase& c, int step) {
+  if (step < 1) throw std::invalid_argument("frame step must be >= 1");
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < c.frames; f += step) {
+    cv::Mat bgr;
+    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
+    frames.push_back(bgr);
+  }
+  return frames;
+}
+
 std::vector<std::vector<int>> synthPartOwners(const SynthCase& c) {
   if (!c.scene) throw std::invalid_argument("synth case has no scene");
   std::vector<std::vector<int>> owners;

@@ -36,15 +36,6 @@ SynthCase smallCase() {
   return makeSynthCase(so);
 }
 
-std::vector<cv::Mat> framesOf(const SynthCase& c) {
-  std::vector<cv::Mat> frames;
-  for (int f = 0; f < c.frames; ++f) {
-    cv::Mat bgr;
-    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
-    frames.push_back(bgr);
-  }
-  return frames;
-}
 
 struct PipelineRun {
   PipelineResult result;
@@ -62,7 +53,7 @@ PipelineInput inputOf(const SynthCase& c) {
 
 PipelineRun runPipeline(const SynthCase& c, int threads = 2) {
   PipelineInput in = inputOf(c);
-  MemoryFrameSource src(framesOf(c), c.fps);
+  MemoryFrameSource src(renderSynthFramesBgr(c), c.fps);
   PipelineOptions opt;
   opt.size = 160;
   opt.threads = threads;
@@ -132,7 +123,7 @@ TEST(Pipeline, AFailingSinkStopsTheRunCleanly) {
   // is ahead: the error reaches the caller and the thread is joined.
   SynthCase c = smallCase();
   PipelineInput in = inputOf(c);
-  MemoryFrameSource src(framesOf(c), c.fps);
+  MemoryFrameSource src(renderSynthFramesBgr(c), c.fps);
   PipelineOptions opt;
   opt.size = 96;
   int seen = 0;
@@ -149,7 +140,7 @@ TEST(Pipeline, AFailingSinkStopsTheRunCleanly) {
 static void writeSkeletonAndFrames(const SynthCase& c, const fs::path& dir) {
   writeSkeleton((dir / "k.json").string(), c.videoSkeleton);
   fs::create_directories(dir / "video");
-  std::vector<cv::Mat> frames = framesOf(c);
+  std::vector<cv::Mat> frames = renderSynthFramesBgr(c);
   for (int f = 0; f < c.frames; ++f) writePng((dir / "video" / ("f" + std::to_string(f) + ".png")).string(), frames[f]);
 }
 

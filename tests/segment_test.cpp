@@ -341,12 +341,7 @@ TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
   so.frames = 30;
   SynthCase c = makeSynthCase(so);
   ASSERT_EQ(c.background, 3);  // cluttered shapes
-  std::vector<cv::Mat> frames;
-  for (int f = 0; f < c.frames; f += 3) {
-    cv::Mat bgr;
-    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
-    frames.push_back(bgr);
-  }
+  std::vector<cv::Mat> frames = renderSynthFramesBgr(c, 3);
   SegmentResult r = segmentFrame(frames[0], c.videoSkeleton, frames);
   ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
   EXPECT_EQ(r.method, "median-background");

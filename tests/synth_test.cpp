@@ -52,6 +52,24 @@ TEST(Synth, SameSeedSameCase) {
   }
 }
 
+TEST(Synth, BgrFramesAreTheRenderedFramesWithoutAlpha) {
+  SynthCase c = makeSynthCase(small(3, SynthKind::Inanimate));
+  std::vector<cv::Mat> every = renderSynthFramesBgr(c), third = renderSynthFramesBgr(c, 3);
+  ASSERT_EQ(int(every.size()), c.frames);
+  ASSERT_EQ(int(third.size()), (c.frames + 2) / 3);
+  for (int f : {0, c.frames - 1}) {
+    std::vector<cv::Mat> ch;
+    cv::split(renderSynthFrame(c, f), ch);
+    ch.pop_back();
+    cv::Mat bgr;
+    cv::merge(ch, bgr);
+    EXPECT_EQ(every[std::size_t(f)].type(), CV_8UC3);
+    EXPECT_TRUE(sameMat(every[std::size_t(f)], bgr)) << "frame " << f;
+  }
+  EXPECT_TRUE(sameMat(third[1], every[3]));
+  EXPECT_THROW(renderSynthFramesBgr(c, 0), std::invalid_argument);
+}
+
 TEST(Synth, DifferentSeedDifferentCase) {
   SynthCase a = makeSynthCase(small(1, SynthKind::Biped)), b = makeSynthCase(small(2, SynthKind::Biped));
   EXPECT_FALSE(sameMat(a.sketch, b.sketch));

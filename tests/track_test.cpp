@@ -408,12 +408,7 @@ TEST(TrackCamera, SyntheticJumpUnderPanZoom) {
   so.frames = 30;
   so.camera = SynthCamera::PanZoom;
   SynthCase c = makeSynthCase(so);
-  std::vector<cv::Mat> frames;
-  for (int f = 0; f < c.frames; ++f) {
-    cv::Mat bgr;
-    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
-    frames.push_back(bgr);
-  }
+  std::vector<cv::Mat> frames = renderSynthFramesBgr(c);
   TrackOptions o;
   TapVidMetrics on = tapVidMetrics(c.tracks, trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps, o));
   o.cameraMotion = false;

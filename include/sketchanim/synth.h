@@ -141,6 +141,10 @@ SynthCase makeSynthCase(const SynthOptions& options);
 /// rendered in any order.
 cv::Mat renderSynthFrame(const SynthCase& c, int frame);
 
+/// Frames 0, step, 2 step, ... of the case as CV_8UC3 BGR (what a video
+/// decoder hands the pipeline), rendered by renderSynthFrame. step >= 1.
+std::vector<cv::Mat> renderSynthFramesBgr(const SynthCase& c, int step = 1);
+
 /// The character alone on frame f: CV_8UC1 coverage (0..255), and optionally
 /// the front-most part label per pixel (CV_8UC1, 0 = none, else part index+1)
 /// at the video resolution.

@@ -27,12 +27,7 @@ int main() {
   so.transparentSketch = false;
   so.motionBlur = false;
   SynthCase c = makeSynthCase(so);
-  std::vector<cv::Mat> frames;
-  for (int f = 0; f < c.frames; ++f) {
-    cv::Mat bgr;
-    cv::cvtColor(renderSynthFrame(c, f), bgr, cv::COLOR_BGRA2BGR);
-    frames.push_back(bgr);
-  }
+  std::vector<cv::Mat> frames = renderSynthFramesBgr(c);
   PipelineInput in;
   in.sketch = c.sketch;
   in.sketchHasAlpha = c.sketchTransparent;
