@@ -273,7 +273,7 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
   t0 = Clock::now();
   SegmentResult fsg = segmentFrame(frames[0], c.videoSkeleton, samples);
   a.add("segment_frame_ms", msSince(t0));
-  a.add("iou_frame", fsg.status == SegmentStatus::Ok ? maskIoU(fsg.mask, c.frameMask) : 0.0);
+  a.add("iou_frame", fsg.status == SegmentStatus::Ok ? maskIoU(fsg.mask, c.frameCutout) : 0.0);
 
   // Mapping, from the true masks.
   Eigen::MatrixX2d bs = boundaryPolygon(c.sketchMask), bv = boundaryPolygon(c.frameMask);

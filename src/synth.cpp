@@ -1578,7 +1578,14 @@ SynthCase makeSynthCase(const SynthOptions& opt) {
     }
     c.tracks.positions.push_back(P);
     c.tracks.visible.push_back(vis);
-    if (f == 0) cv::threshold(cov, c.frameMask, 127, 255, cv::THRESH_BINARY);
+    if (f == 0) {
+      cv::threshold(cov, c.frameMask, 127, 255, cv::THRESH_BINARY);
+      // The cut-out: every pixel the character touches in the frame as
+      // rendered (over the shutter when blurred).
+      cv::Mat seen;
+      renderSynthFrame(c, 0, &seen);
+      cv::threshold(seen, c.frameCutout, 0, 255, cv::THRESH_BINARY);
+    }
   }
   c.videoSkeleton = toSkeleton(vc.rig, c.tracks.positions[0], vw, vh);
 
@@ -1638,7 +1645,7 @@ cv::Mat renderSynthCoverage(const SynthCase& c, int frame, cv::Mat* labels) {
   return coverageAndLabels(c, frame, labels, true, synthCameraAt(c, frame));
 }
 
-cv::Mat renderSynthFrame(const SynthCase& c, int frame) {
+cv::Mat renderSynthFrame(const SynthCase& c, int frame, cv::Mat* coverage) {
   if (!c.scene) throw std::invalid_argument("synth case has no scene");
   if (frame < 0 || frame >= c.frames) throw std::invalid_argument("frame out of range");
   const SynthScene& s = *c.scene;
@@ -1719,6 +1726,7 @@ cv::Mat renderSynthFrame(const SynthCase& c, int frame) {
       o[x][3] = 255;
     }
   }
+  if (coverage) accA.convertTo(*coverage, CV_8UC1, inv);
   return out;
 }
 

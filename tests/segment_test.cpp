@@ -346,7 +346,7 @@ TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
   ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
   EXPECT_EQ(r.method, "median-background");
   EXPECT_TRUE(isBinary(r.mask));
-  EXPECT_GE(maskIoU(r.mask, c.frameMask), 0.90);
+  EXPECT_GE(maskIoU(r.mask, c.frameCutout), 0.90);
   // The old rule (the border test alone) takes the flat model and the clutter.
   FrameSegmentOptions old;
   old.flatOutlierFraction = 1;
@@ -354,35 +354,42 @@ TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
   old.edgeBand = 0;
   SegmentResult before = segmentFrame(frames[0], c.videoSkeleton, frames, old);
   EXPECT_EQ(before.method, "background");
-  EXPECT_LT(maskIoU(before.mask, c.frameMask), maskIoU(r.mask, c.frameMask) - 0.05)
-      << "new " << maskIoU(r.mask, c.frameMask);
+  EXPECT_LT(maskIoU(before.mask, c.frameCutout), maskIoU(r.mask, c.frameCutout) - 0.05)
+      << "new " << maskIoU(r.mask, c.frameCutout);
 }
 
 // Matting of the edge: a blurred disc (like a motion-blurred or defocused
-// edge) on a flat background is cut where it is half covered, so the mask
-// matches the sharp disc, not the halo.
-TEST(SegmentFrame, BlurredEdgeIsCutWhereHalfCovered) {
-  cv::Mat img(240, 240, CV_8UC3, cv::Scalar(230, 235, 240)), truth = cv::Mat::zeros(240, 240, CV_8UC1);
+// edge) on a flat background is cut where the disc covers edgeAlpha of the
+// pixel: by default 0.1 (the soft edge inside, as in cut-outs), with 0.5
+// the sharp disc, not the halo.
+TEST(SegmentFrame, BlurredEdgeIsCutAtTheMixingFraction) {
+  cv::Mat img(240, 240, CV_8UC3, cv::Scalar(230, 235, 240)), cover = cv::Mat::zeros(240, 240, CV_8UC1);
   cv::circle(img, {120, 120}, 50, cv::Scalar(40, 120, 200), cv::FILLED, cv::LINE_AA);
-  cv::circle(truth, {120, 120}, 50, cv::Scalar(255), cv::FILLED, cv::LINE_AA);
-  truth = truth >= 128;
-  cv::GaussianBlur(img, img, cv::Size(0, 0), 2.5);
+  cv::circle(cover, {120, 120}, 50, cv::Scalar(255), cv::FILLED, cv::LINE_AA);
+  const cv::Mat sharp = cover >= 128;
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 2.0);
+  cv::GaussianBlur(cover, cover, cv::Size(0, 0), 2.0);
   Skeleton s;
   s.joints.resize(2, 2);
   s.joints << 120, 90, 120, 150;
   s.bones.resize(1, 2);
   s.bones << 0, 1;
   s.names = {"a", "b"};
+  const cv::Mat soft = cover >= 0.1 * 255;
   SegmentResult r = segmentFrame(img, s);
   ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
   EXPECT_EQ(r.method, "background");
-  EXPECT_GE(maskIoU(r.mask, truth), 0.97);
-  // Area within 3% of the sharp disc's (the halo alone is ~10%).
-  EXPECT_NEAR(cv::countNonZero(r.mask) / static_cast<double>(cv::countNonZero(truth)), 1.0, 0.03);
-  FrameSegmentOptions noMatting;
-  noMatting.edgeBand = 0;
-  SegmentResult plain = segmentFrame(img, s, {}, noMatting);
-  EXPECT_LT(maskIoU(plain.mask, truth), maskIoU(r.mask, truth));
+  EXPECT_GE(maskIoU(r.mask, soft), 0.97);
+  EXPECT_NEAR(cv::countNonZero(r.mask) / static_cast<double>(cv::countNonZero(soft)), 1.0, 0.03);
+  FrameSegmentOptions half;
+  half.edgeAlpha = 0.5;
+  SegmentResult h = segmentFrame(img, s, {}, half);
+  EXPECT_GE(maskIoU(h.mask, sharp), 0.97);
+  // Area within 3% of the sharp disc's (the soft edge alone adds ~10%).
+  EXPECT_NEAR(cv::countNonZero(h.mask) / static_cast<double>(cv::countNonZero(sharp)), 1.0, 0.03);
+  half.edgeBand = 0;
+  SegmentResult plain = segmentFrame(img, s, {}, half);
+  EXPECT_LT(maskIoU(plain.mask, sharp), maskIoU(h.mask, sharp));
 }
 
 TEST(SegmentFrame, JointOutsideTheImageThrows) {

@@ -40,6 +40,7 @@ TEST(Synth, SameSeedSameCase) {
     EXPECT_TRUE(sameMat(a.sketch, b.sketch));
     EXPECT_TRUE(sameMat(a.sketchMask, b.sketchMask));
     EXPECT_TRUE(sameMat(a.frameMask, b.frameMask));
+    EXPECT_TRUE(sameMat(a.frameCutout, b.frameCutout));
     EXPECT_EQ(skeletonToJson(a.sketchSkeleton), skeletonToJson(b.sketchSkeleton));
     EXPECT_EQ(skeletonToJson(a.videoSkeleton), skeletonToJson(b.videoSkeleton));
     EXPECT_EQ(tracksToJson(a.tracks), tracksToJson(b.tracks));
@@ -68,6 +69,22 @@ TEST(Synth, BgrFramesAreTheRenderedFramesWithoutAlpha) {
   }
   EXPECT_TRUE(sameMat(third[1], every[3]));
   EXPECT_THROW(renderSynthFramesBgr(c, 0), std::invalid_argument);
+}
+
+// A blurred frame's cut-out is the frame as the camera saw it: the smear of
+// the moving parts over the shutter is inside, the sharp frame-0 shape too;
+// the shape (frameMask) does not change with the blur.
+TEST(Synth, BlurredFrameCutoutCoversTheSmear) {
+  SynthOptions o = small(2, SynthKind::Biped);
+  o.motion = SynthMotion::Jump;
+  o.motionBlur = true;
+  SynthCase blurred = makeSynthCase(o);
+  o.motionBlur = false;
+  SynthCase sharp = makeSynthCase(o);
+  EXPECT_TRUE(sameMat(sharp.frameMask, blurred.frameMask));
+  cv::Mat inside = sharp.frameCutout > 0, smear = blurred.frameCutout > 0;
+  EXPECT_LE(cv::countNonZero(inside & ~smear), cv::countNonZero(inside) / 100);
+  EXPECT_GT(cv::countNonZero(smear & ~inside), cv::countNonZero(inside) / 50);
 }
 
 TEST(Synth, DifferentSeedDifferentCase) {
@@ -154,9 +171,16 @@ TEST(Synth, TruthIsConsistent) {
         cv::Mat labels;
         cv::Mat cov = renderSynthCoverage(c, f, &labels);
         if (f == 0) {
-          cv::Mat m;
+          // The shape: half covered at the instant; the cut-out: every
+          // pixel the character touches as rendered (without blur, the
+          // frame's coverage), a superset.
+          cv::Mat m, seen;
           cv::threshold(cov, m, 127, 255, cv::THRESH_BINARY);
           EXPECT_EQ(cv::countNonZero(m != c.frameMask), 0);
+          renderSynthFrame(c, 0, &seen);
+          EXPECT_EQ(cv::countNonZero((seen > 0) != c.frameCutout), 0);
+          if (!c.motionBlur) EXPECT_EQ(cv::countNonZero((cov > 0) != c.frameCutout), 0);
+          EXPECT_EQ(cv::countNonZero(c.frameMask & ~c.frameCutout), 0);
         }
         for (int j = 0; j < c.tracks.jointCount(); ++j) {
           double x = c.tracks.positions[f](j, 0), y = c.tracks.positions[f](j, 1);

@@ -164,8 +164,14 @@ struct FrameSegmentOptions {
   double edgeBand = 3;
   double edgeContrast = 40;
   double edgeMixTolerance = 0.25;
-  /// The mixing fraction from which an edge pixel is inside.
-  double edgeAlpha = 0.5;
+  /// The mixing fraction from which an edge pixel is inside: 0.1 keeps the
+  /// soft edge, as cut-outs and the sketch masks do (every pixel the
+  /// character touches; the real cases' frame masks are cut-outs). Session 8,
+  /// 30 synthetic frames (seeds 1-10, H.264) against their cut-outs
+  /// (SynthCase::frameCutout): 0.5 -> IoU 0.930, 0.25 -> 0.947, 0.1 -> 0.958,
+  /// 0.05 -> 0.957; real s1 / s4 0.920 / 0.968 at 0.5, 0.934 / 0.970 at 0.1.
+  /// 0.5 cuts at half cover (the shape, SynthCase::frameMask: 0.959).
+  double edgeAlpha = 0.1;
   /// Matting passes (each moves the edge by up to edgeBand px).
   int edgePasses = 2;
   /// Holes of the GrabCut mask up to keepHoleFraction of its area are filled;

@@ -109,7 +109,15 @@ struct SynthCase {
   /// visible[f][j] is false when a part drawn in front of the joint's own
   /// parts covers the joint's position in frame f.
   Tracks tracks;
-  cv::Mat frameMask;         ///< CV_8UC1, 255 inside the character on frame 0
+  /// CV_8UC1, 255 inside the character's shape on frame 0 (covering at
+  /// least half the pixel, at the frame's instant): the input of the stages
+  /// after segmentation (mapping, tracking) when they are scored alone.
+  cv::Mat frameMask;
+  /// CV_8UC1, 255 where the character touches frame 0 as rendered: soft
+  /// edges and, in a blurred frame, the smear over the shutter included (the
+  /// convention of sketchMask and of cut-outs such as the real cases' frame
+  /// masks). The truth for frame segmentation.
+  cv::Mat frameCutout;
   /// The sketch skeleton driven by the true motion as the video shows it
   /// (camera motion included: from tracks.positions), per frame (#frames
   /// entries, each #J by 2, sketch pixels): every bone keeps its sketch
@@ -138,8 +146,9 @@ SynthCase makeSynthCase(const SynthOptions& options);
 /// Video frame f (0 <= f < c.frames) as CV_8UC4 BGRA, alpha 255, c.width by
 /// c.height: background, character, motion blur and camera noise (the MP4
 /// encoder adds the compression). Deterministic per (case, f); frames can be
-/// rendered in any order.
-cv::Mat renderSynthFrame(const SynthCase& c, int frame);
+/// rendered in any order. coverage (optional): the character's coverage as
+/// rendered, CV_8UC1 0..255 (averaged over the shutter for a blurred frame).
+cv::Mat renderSynthFrame(const SynthCase& c, int frame, cv::Mat* coverage = nullptr);
 
 /// Frames 0, step, 2 step, ... of the case as CV_8UC3 BGR (what a video
 /// decoder hands the pipeline), rendered by renderSynthFrame. step >= 1.
