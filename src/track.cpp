@@ -96,6 +96,20 @@
 // 300 corners with LK 21 x 21 on 4 levels doubled a step (7.2 -> 14.5 ms);
 // 150 corners, 15 x 15 on 3 levels: 10.0 ms.
 //
+// Session 8 (speed, same bits): one LK pyramid per frame (curPyr, 15 x 15, 3
+// levels), shared by the camera estimate, Fast's flow forward and backward
+// and the re-match (they built six pyramids of a frame, four with
+// derivatives); the RANSAC's inlier test on squared residuals and its
+// two-pair fits without a pass over all pairs, stopping once every pair
+// agrees (camera_motion.cpp; bit-identical, tested against the plain one).
+// Synthetic seeds 1-10 byte-identical (fast still and panzoom, per-case
+// metrics to the last digit). Measured and not kept: LK of frame 0's
+// corners straight into the frame with the prediction as the initial guess
+// (estimateCameraMotion's guess) instead of warping the frame by the
+// prediction first (one cubic warp less, the costliest part of a moving
+// camera): Fast panzoom 0.767/0.805/0.639 -> 0.769/0.805/0.640, quadruped
+// 0.830 -> 0.821 <delta>avg; not checked on Best or held-out seeds.
+//
 // Measured and dropped (synthetic benchmark, 12 cases): a trunk translation +
 // rotation search against frame 0 (slides on flat-coloured trunks: -0.06
 // <delta>avg), the coarse shift in Fast (-0.07), offline smoothing with
@@ -199,7 +213,11 @@ struct SkeletonTracker::Impl {
   Vec2 lastShift = Vec2::Zero();  // previous coarse shift (velocity prior)
 
   cv::Mat gray0, prevGray;
-  std::vector<cv::Mat> pyr0;  // LK pyramid of frame 0
+  // LK pyramids (kLkWindow, kLkLevels, with derivatives) of frame 0, of the
+  // previous frame (prevGray) and of the frame being tracked, each built
+  // once and shared by the camera estimate, the flow (Fast) and the re-match.
+  static constexpr int kLkWindow = 15, kLkLevels = 3;
+  std::vector<cv::Mat> pyr0, prevPyr, curPyr;
   cv::Ptr<cv::DISOpticalFlow> dis;
 
   // Points (work pixels).
@@ -276,7 +294,8 @@ struct SkeletonTracker::Impl {
                                        std::max(8, int(std::lround(frame0.rows * scale))));
     gray0 = toWorkGray(frame0);
     prevGray = gray0;
-    cv::buildOpticalFlowPyramid(gray0, pyr0, cv::Size(15, 15), 3);
+    buildPyramid(gray0, pyr0);
+    prevPyr = pyr0;
     if (best) {
       dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
     }
@@ -321,6 +340,10 @@ struct SkeletonTracker::Impl {
     }
   }
 
+  static void buildPyramid(const cv::Mat& img, std::vector<cv::Mat>& pyr, bool derivatives = true) {
+    cv::buildOpticalFlowPyramid(img, pyr, cv::Size(kLkWindow, kLkWindow), kLkLevels, derivatives);
+  }
+
   /// Whether corners span enough of the image (cameraSpread of its width
   /// and height) to tell the camera's motion from a moving object's.
   bool spread(const std::vector<cv::Point2f>& pts) const {
@@ -362,8 +385,10 @@ struct SkeletonTracker::Impl {
   }
 
   /// The camera for this frame (work grey as it came): updates cam and
-  /// returns the frame in frame 0's camera (the frame itself when still).
+  /// returns the frame in frame 0's camera (the frame itself when still),
+  /// with its LK pyramid in curPyr.
   cv::Mat compensate(const cv::Mat& raw) {
+    curPyr.clear();
     if (!cameraOn) return raw;
     Similarity2 pred = composeSim(composeSim(cam, invertSim(camPrev)), cam);  // constant velocity
     const cv::Mat near = characterMask(cam);  // the character in the previous frame's image
@@ -372,6 +397,8 @@ struct SkeletonTracker::Impl {
     // decided on the camera itself below.
     CameraMotionOptions co = opt.camera;
     co.minMotion = 0;
+    // The tracker's pyramids serve the estimate when its LK fits in them.
+    const bool shared = co.lkWindow <= kLkWindow && co.lkLevels <= kLkLevels;
     auto warp = [&](const Similarity2& S) {
       if (isIdentitySim(S)) return raw;
       cv::Mat out;
@@ -380,7 +407,7 @@ struct SkeletonTracker::Impl {
     };
     // Frame 0's corners in view (by the prediction P) and away from the
     // character, tracked into the frame warped back by P.
-    auto anchored = [&](const Similarity2& P, cv::Mat& warped) {
+    auto anchored = [&](const Similarity2& P, cv::Mat& warped, std::vector<cv::Mat>& pyr) {
       std::vector<cv::Point2f> use;
       const float edge = 4.f;
       for (const auto& p : bgCorners0) {
@@ -391,16 +418,23 @@ struct SkeletonTracker::Impl {
         use.push_back(p);
       }
       warped = warp(P);
+      pyr.clear();
       if (!spread(use)) return CameraMotionResult{};
-      return estimateCameraMotion(gray0, use, warped, co);
+      if (!shared) return estimateCameraMotion(gray0, use, warped, co);
+      // Derivatives only when the frame may be the one tracked (a still
+      // camera: the frame itself).
+      buildPyramid(warped, pyr, isIdentitySim(P));
+      return estimateCameraMotion(pyr0, use, pyr, co);
     };
     cv::Mat predicted;
-    CameraMotionResult r = anchored(pred, predicted);
+    std::vector<cv::Mat> predictedPyr;
+    CameraMotionResult r = anchored(pred, predicted, predictedPyr);
     if (r.status == CameraMotionStatus::Unreliable && !(pred == cam)) {
       // A jerk: the previous frame's camera instead of the extrapolation.
       cv::Mat w2;
-      CameraMotionResult r2 = anchored(cam, w2);
-      if (r2.status != CameraMotionStatus::Unreliable) pred = cam, predicted = w2, r = r2;
+      std::vector<cv::Mat> p2;
+      CameraMotionResult r2 = anchored(cam, w2, p2);
+      if (r2.status != CameraMotionStatus::Unreliable) pred = cam, predicted = w2, predictedPyr.swap(p2), r = r2;
     }
     Similarity2 next = cam;
     bool found = r.status != CameraMotionStatus::Unreliable;
@@ -427,8 +461,15 @@ struct SkeletonTracker::Impl {
     camPrev = cam;
     cam = next;
     prevRaw = raw;
-    if (isIdentitySim(cam)) return raw;
-    return cam == pred ? predicted : warp(cam);
+    if (isIdentitySim(cam)) {
+      if (isIdentitySim(pred)) curPyr.swap(predictedPyr);  // raw's
+      return raw;
+    }
+    if (cam == pred) {
+      curPyr.swap(predictedPyr);
+      return predicted;
+    }
+    return warp(cam);
   }
 
   /// Which part each point shows, for visibility: frame 0 (work size,
@@ -894,10 +935,11 @@ struct SkeletonTracker::Impl {
     to = from;
     for (auto& z : to) z += shift;
     if (useLk) {
-      cv::calcOpticalFlowPyrLK(prevGray, gray, from, to, st1, e1, cv::Size(15, 15), 3, crit,
+      // prevPyr, curPyr: the pyramids of prevGray and gray.
+      cv::calcOpticalFlowPyrLK(prevPyr, curPyr, from, to, st1, e1, cv::Size(15, 15), 3, crit,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
       back = from;
-      cv::calcOpticalFlowPyrLK(gray, prevGray, to, back, st2, e2, cv::Size(15, 15), 3, crit,
+      cv::calcOpticalFlowPyrLK(curPyr, prevPyr, to, back, st2, e2, cv::Size(15, 15), 3, crit,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
     }
     std::vector<float> lkErr(ids.size(), 1e30f);
@@ -1372,12 +1414,11 @@ struct SkeletonTracker::Impl {
     std::vector<unsigned char> st1, st2;
     std::vector<float> e1, e2;
     cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
-    std::vector<cv::Mat> pyr;
-    cv::buildOpticalFlowPyramid(gray, pyr, cv::Size(15, 15), 1);
-    cv::calcOpticalFlowPyrLK(pyr0, pyr, from, to, st1, e1, cv::Size(15, 15), 1, crit,
+    // curPyr: gray's pyramid (levels 0 and 1 used).
+    cv::calcOpticalFlowPyrLK(pyr0, curPyr, from, to, st1, e1, cv::Size(15, 15), 1, crit,
                              cv::OPTFLOW_USE_INITIAL_FLOW);
     back = from;
-    cv::calcOpticalFlowPyrLK(pyr, pyr0, to, back, st2, e2, cv::Size(15, 15), 1, crit,
+    cv::calcOpticalFlowPyrLK(curPyr, pyr0, to, back, st2, e2, cv::Size(15, 15), 1, crit,
                              cv::OPTFLOW_USE_INITIAL_FLOW);
     const float fbThr = float(opt.fbThreshold);
     for (size_t k = 0; k < ids.size(); ++k) {
@@ -1417,6 +1458,7 @@ struct SkeletonTracker::Impl {
     cv::Mat gray = toWorkGray(bgr);
     if (gray.size() != workSize) throw std::invalid_argument("SkeletonTracker: frame size changed");
     gray = compensate(gray);
+    if (curPyr.empty()) buildPyramid(gray, curPyr);
     ++frame;
     lastAgree = 0;
     lastRedetected = false;
@@ -1478,6 +1520,7 @@ struct SkeletonTracker::Impl {
     }
     if (opt.visibilityByCover) decideVisibility(frac, gray);
     prevGray = gray;
+    prevPyr.swap(curPyr);
     return result();
   }
 };

@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 #include <random>
 
 #include "sketchanim/camera_motion.h"
@@ -94,6 +96,68 @@ TEST(CameraMotion, RansacIgnoresOutliersAndIsDeterministic) {
   EXPECT_FALSE(fitSimilarityRansac({a[0]}, {b[0]}, 1.5, H, inl));
 }
 
+// The RANSAC as first written (a hypot per pair, the two-pair samples fitted
+// by fitSimilarity with flags, all iterations): the fast one gives its bits.
+bool plainRansac(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b, double tolerance,
+                 Similarity2& S, std::vector<unsigned char>& inliers, int iterations = 500) {
+  const size_t n = a.size();
+  inliers.assign(n, 0);
+  if (n < 2) return false;
+  auto count = [&](const Similarity2& M, std::vector<unsigned char>& flags) {
+    int c = 0;
+    for (size_t i = 0; i < n; ++i) {
+      Eigen::Vector2d p = M.leftCols<2>() * Eigen::Vector2d(a[i].x, a[i].y) + M.col(2);
+      flags[i] = std::hypot(p.x() - b[i].x, p.y() - b[i].y) <= tolerance;
+      c += flags[i];
+    }
+    return c;
+  };
+  std::uint64_t state = 0x9E3779B97F4A7C15ULL;
+  int best = -1;
+  std::vector<unsigned char> flags(n), pair(n, 0);
+  for (int it = 0; it < iterations; ++it) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    size_t i = static_cast<size_t>((state >> 33) % n), j = static_cast<size_t>((state >> 13) % n);
+    if (i == j || std::hypot(a[i].x - a[j].x, a[i].y - a[j].y) < 4) continue;
+    pair[i] = pair[j] = 1;
+    Similarity2 M = fitSimilarity(a, b, pair);
+    pair[i] = pair[j] = 0;
+    int c = count(M, flags);
+    if (c > best) best = c, inliers = flags;
+  }
+  if (best < 2) return false;
+  S = fitSimilarity(a, b, inliers);
+  count(S, inliers);
+  return true;
+}
+
+TEST(CameraMotion, RansacGivesThePlainRansacsBits) {
+  std::mt19937 rng(9);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Similarity2 S = makeSimilarity(0.95 + 0.005 * trial, trial - 10, trial, -trial);
+    std::uniform_real_distribution<float> u(0, 300), noise(-1.2f, 1.2f), wild(-40, 40);
+    std::vector<cv::Point2f> a, b;
+    const int n = 30 + 7 * trial;
+    for (int i = 0; i < n; ++i) {
+      cv::Point2f p(u(rng), u(rng));
+      cv::Point2f q = applyTo(S, p);
+      // Still (trial % 4 == 0: every pair agrees, the early stop) or noisy
+      // with outliers, some right at the tolerance.
+      if (trial % 4 != 0) q += cv::Point2f(noise(rng), noise(rng));
+      if (trial % 4 != 0 && i % 5 == 0) q += cv::Point2f(wild(rng), wild(rng));
+      if (i % 11 == 0) q = applyTo(S, p) + cv::Point2f(1.5f, 0);
+      a.push_back(p);
+      b.push_back(q);
+    }
+    Similarity2 F, G;
+    std::vector<unsigned char> inl, inl2;
+    const bool ok = fitSimilarityRansac(a, b, 1.5, F, inl), ok2 = plainRansac(a, b, 1.5, G, inl2);
+    ASSERT_EQ(ok, ok2) << trial;
+    EXPECT_EQ(F, G) << trial;
+    EXPECT_EQ(inl, inl2) << trial;
+  }
+}
+
 TEST(CameraMotion, TextureMovedByAKnownSimilarityIsRecovered) {
   const int n = 320;
   const cv::Mat g0 = texture(n, 11);
@@ -118,6 +182,56 @@ TEST(CameraMotion, TextureMovedByAKnownSimilarityIsRecovered) {
     cv::Point2f d = applyTo(m.similarity, q) - applyTo(S, q);
     EXPECT_LT(std::hypot(d.x, d.y), 0.5) << q;
   }
+}
+
+TEST(CameraMotion, AGuessReachesALargeMotionAndPyramidsGiveTheSameBits) {
+  const int n = 320;
+  const cv::Mat g0 = texture(n, 11);
+  // A fast pan (45, -30) px with zoom 4% and roll 2 degrees about the centre:
+  // beyond what LK on two levels reaches from the corners themselves.
+  const Similarity2 about = makeSimilarity(1.04, 2, 0, 0);
+  Similarity2 S = about;
+  const Eigen::Vector2d c(n / 2.0, n / 2.0);
+  S.col(2) = c - about.leftCols<2>() * c + Eigen::Vector2d(45, -30);
+  cv::Mat g1;
+  cv::warpAffine(g0, g1, similarityToCv(S), g0.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT101);
+  const std::vector<cv::Point2f> p0 = backgroundCorners(g0, cv::Mat());
+  ASSERT_GE(p0.size(), 100u);
+  CameraMotionOptions o;
+  o.lkWindow = 15;
+  o.lkLevels = 2;
+  auto error = [&](const CameraMotionResult& m) {
+    double worst = 0;
+    for (cv::Point2f q : {cv::Point2f(0, 0), cv::Point2f(n, 0), cv::Point2f(0, n), cv::Point2f(n, n)}) {
+      cv::Point2f d = applyTo(m.similarity, q) - applyTo(S, q);
+      worst = std::max(worst, double(std::hypot(d.x, d.y)));
+    }
+    return worst;
+  };
+  const CameraMotionResult without = estimateCameraMotion(g0, p0, g1, o);
+  EXPECT_TRUE(without.status != CameraMotionStatus::Moved || error(without) > 5) << error(without);
+  // The guess: the pan off by a few pixels, no zoom or roll.
+  const Similarity2 guess = makeSimilarity(1, 0, 42, -27);
+  const CameraMotionResult with = estimateCameraMotion(g0, p0, g1, o, guess);
+  ASSERT_EQ(with.status, CameraMotionStatus::Moved);
+  EXPECT_LT(error(with), 0.5);
+  ASSERT_EQ(with.inlierFlags.size(), p0.size());
+  int flagged = 0;
+  for (size_t i = 0; i < p0.size(); ++i) {
+    flagged += with.inlierFlags[i];
+    if (!with.inlierFlags[i]) continue;
+    const cv::Point2f q = applyTo(S, p0[i]);
+    EXPECT_TRUE(q.x >= 0 && q.y >= 0 && q.x < n && q.y < n) << "an inlier out of view";
+  }
+  EXPECT_EQ(flagged, with.inliers);
+  // On pyramids (a larger window and more levels than used): the same bits.
+  std::vector<cv::Mat> pyr0, pyr1;
+  cv::buildOpticalFlowPyramid(g0, pyr0, cv::Size(21, 21), 3);
+  cv::buildOpticalFlowPyramid(g1, pyr1, cv::Size(21, 21), 3, false);
+  const CameraMotionResult onPyr = estimateCameraMotion(pyr0, p0, pyr1, o, guess);
+  EXPECT_EQ(onPyr.status, with.status);
+  EXPECT_EQ(onPyr.similarity, with.similarity);
+  EXPECT_EQ(onPyr.inlierFlags, with.inlierFlags);
 }
 
 TEST(CameraMotion, StillAndFlatPictures) {

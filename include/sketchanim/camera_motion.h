@@ -61,6 +61,9 @@ struct CameraMotionResult {
   Similarity2 similarity = Similarity2::Zero();
   int tracked = 0;  ///< corners LK followed into the second frame (inside it)
   int inliers = 0;  ///< of those, the ones agreeing with the fit
+  /// Per corner (as given): 1 when tracked and agreeing with the fit; empty
+  /// when no fit was made (too few corners tracked).
+  std::vector<unsigned char> inlierFlags;
 };
 
 /// Corners of a grey CV_8UC1 image where `allowed` (CV_8UC1, same size, or
@@ -69,9 +72,23 @@ std::vector<cv::Point2f> backgroundCorners(const cv::Mat& gray, const cv::Mat& a
                                            const CameraMotionOptions& opt = {});
 
 /// The motion of `corners0` (from backgroundCorners on gray0) into gray1
-/// (both CV_8UC1, same size) as a similarity, with its status.
+/// (both CV_8UC1, same size) as a similarity, with its status. `guess`: the
+/// expected motion (e.g. predicted from earlier frames); LK starts each
+/// corner at guess(corner) instead of at the corner, so a motion far beyond
+/// LK's reach (a fast pan) is recovered. The result is the whole motion,
+/// guess included, and stillness is judged on it (the identity guess is
+/// the plain estimate).
 CameraMotionResult estimateCameraMotion(const cv::Mat& gray0, const std::vector<cv::Point2f>& corners0,
-                                        const cv::Mat& gray1, const CameraMotionOptions& opt = {});
+                                        const cv::Mat& gray1, const CameraMotionOptions& opt = {},
+                                        const Similarity2& guess = identitySimilarity());
+
+/// The same on LK pyramids of the two frames as cv::buildOpticalFlowPyramid
+/// builds them (a window of at least opt.lkWindow, at least opt.lkLevels
+/// levels; pyr0 with derivatives, the default) — the result bit for bit as
+/// from the images, without building them again (the tracker has them).
+CameraMotionResult estimateCameraMotion(const std::vector<cv::Mat>& pyr0, const std::vector<cv::Point2f>& corners0,
+                                        const std::vector<cv::Mat>& pyr1, const CameraMotionOptions& opt = {},
+                                        const Similarity2& guess = identitySimilarity());
 
 /// S as the 2x3 CV_64F matrix cv::warpAffine takes.
 cv::Mat similarityToCv(const Similarity2& S);
