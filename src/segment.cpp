@@ -285,19 +285,16 @@ SegmentResult segmentAlpha(const cv::Mat& bgra, const SketchSegmentOptions& opt)
   return res;
 }
 
-}  // namespace
+// Grows (or, negative, shrinks) a 0/255 mask by a disk of `by` px, rounded.
+void growMask(cv::Mat& bin, double by) {
+  const int grow = static_cast<int>(std::lround(by));
+  if (grow > 0) cv::dilate(bin, bin, disk(grow));
+  if (grow < 0) cv::erode(bin, bin, disk(-grow));
+}
 
-SegmentResult segmentSketch(const cv::Mat& image, bool hasAlpha, const SketchSegmentOptions& opt) {
-  SegmentResult res;
-  if (image.empty() || image.depth() != CV_8U || (image.channels() != 3 && image.channels() != 4 && image.channels() != 1)) {
-    res.status = SegmentStatus::BadInput;
-    res.message = "expected a non-empty 8-bit BGR or BGRA image";
-    return res;
-  }
-  if (hasAlpha && image.channels() == 4) return segmentAlpha(image, opt);
-
-  res.method = "paper";
-  cv::Mat bgr = toBgr(image);
+// The paper model (see SketchSegmentOptions) on a BGR image: its mask, or
+// with `soft` the mask smoothed (smoothScale) but not yet cut nor grown.
+cv::Mat paperMask(const cv::Mat& bgr, const SketchSegmentOptions& opt, bool soft = false) {
   const double diag = std::hypot(bgr.cols, bgr.rows);
   cv::Mat denoised;
   cv::GaussianBlur(bgr, denoised, cv::Size(0, 0), std::max(0.8, 0.0012 * diag));
@@ -393,11 +390,45 @@ SegmentResult segmentSketch(const cv::Mat& image, bool hasAlpha, const SketchSeg
   cv::Mat nearHoles;
   cv::dilate(holes, nearHoles, disk(closeR + 1));
   cv::Mat bin = tight | holes | (closed & nearHoles);
-  bin = smoothEdge(bin, opt.smoothScale * diag);
-  const int grow = static_cast<int>(std::lround(opt.growScale * diag));
-  if (grow > 0) cv::dilate(bin, bin, disk(grow));
-  if (grow < 0) cv::erode(bin, bin, disk(-grow));
-  res.mask = bin;
+  const double sigma = opt.smoothScale * diag;
+  if (soft) {
+    // The smoothed mask before its cut at half, for a caller that scales it.
+    if (sigma >= 0.5) cv::GaussianBlur(bin, bin, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+    return bin;
+  }
+  bin = smoothEdge(bin, sigma);
+  growMask(bin, opt.growScale * diag);
+  return bin;
+}
+
+}  // namespace
+
+SegmentResult segmentSketch(const cv::Mat& image, bool hasAlpha, const SketchSegmentOptions& opt) {
+  SegmentResult res;
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 3 && image.channels() != 4 && image.channels() != 1)) {
+    res.status = SegmentStatus::BadInput;
+    res.message = "expected a non-empty 8-bit BGR or BGRA image";
+    return res;
+  }
+  if (hasAlpha && image.channels() == 4) return segmentAlpha(image, opt);
+
+  res.method = "paper";
+  const cv::Mat bgr = toBgr(image);
+  const int longSide = std::max(bgr.cols, bgr.rows);
+  if (opt.maxSide > 0 && longSide > opt.maxSide) {
+    // A large sketch: the model on a reduced copy (its sizes are fractions of
+    // the diagonal), the mask scaled back with its edge interpolated.
+    const double f = static_cast<double>(opt.maxSide) / longSide;
+    const cv::Size reduced(std::max(1, static_cast<int>(std::lround(bgr.cols * f))),
+                           std::max(1, static_cast<int>(std::lround(bgr.rows * f))));
+    cv::Mat small, up;
+    cv::resize(bgr, small, reduced, 0, 0, cv::INTER_AREA);
+    cv::resize(paperMask(small, opt, true), up, bgr.size(), 0, 0, cv::INTER_LINEAR);
+    res.mask = up >= 128;
+    growMask(res.mask, opt.growScale * std::hypot(bgr.cols, bgr.rows));
+  } else {
+    res.mask = paperMask(bgr, opt);
+  }
   finish(res);
   return res;
 }

@@ -3,6 +3,8 @@
 // bodies, detached parts and specks, alpha, frames on clutter; and the CLI.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -154,6 +156,45 @@ TEST(SegmentSketch, LightFillEnclosedByThickPartsIsFilled) {
       EXPECT_EQ(segmentSketch(img, false, off).mask.at<uchar>(160, 180), 0);
     }
   }
+}
+
+// A large scan (issue 4 item 7): a synthetic drawing on paper, 2048 px drawn
+// and scaled to 2500 px, is segmented on a reduced copy (maxSide) and its
+// mask comes back at the image's full size against the known mask.
+// Measured: IoU 0.984 reduced (as at full resolution), ~1/10 of the time.
+TEST(SegmentSketch, LargeSketchIsSegmentedReducedAtFullSize) {
+  SynthOptions so;
+  so.seed = 1;
+  so.kind = SynthKind::Biped;
+  so.sketchSide = 2048;
+  so.transparentSketch = false;
+  SynthCase c = makeSynthCase(so);
+  const double f = 2500.0 / std::max(c.sketch.cols, c.sketch.rows);
+  cv::Mat img, truth;
+  cv::resize(c.sketch, img, cv::Size(), f, f, cv::INTER_CUBIC);
+  cv::resize(c.sketchMask, truth, img.size(), 0, 0, cv::INTER_NEAREST);
+  ASSERT_EQ(std::max(img.cols, img.rows), 2500);
+  SegmentResult r = segmentSketch(img, false);
+  ASSERT_EQ(r.status, SegmentStatus::Ok) << r.message;
+  EXPECT_EQ(r.mask.size(), img.size());
+  EXPECT_TRUE(isBinary(r.mask));
+  EXPECT_GE(maskIoU(r.mask, truth), 0.97);
+  // The reduced copy is what was segmented: the full-resolution model
+  // (maxSide 0) gives a mask of the same quality, not the same bits.
+  SketchSegmentOptions full;
+  full.maxSide = 0;
+  SegmentResult rf = segmentSketch(img, false, full);
+  ASSERT_EQ(rf.status, SegmentStatus::Ok);
+  EXPECT_GE(maskIoU(rf.mask, truth), 0.97);
+  EXPECT_GT(cv::countNonZero(r.mask != rf.mask), 0);
+  // An image no larger than maxSide is segmented as it is, bit for bit.
+  SynthOptions small = so;
+  small.sketchSide = 800;
+  SynthCase cs = makeSynthCase(small);
+  SketchSegmentOptions exact;
+  exact.maxSide = 800;
+  EXPECT_EQ(cv::countNonZero(segmentSketch(cs.sketch, false).mask != segmentSketch(cs.sketch, false, full).mask), 0);
+  EXPECT_EQ(cv::countNonZero(segmentSketch(cs.sketch, false, exact).mask != segmentSketch(cs.sketch, false, full).mask), 0);
 }
 
 TEST(SegmentSketch, AlphaChannelIsUsed) {

@@ -84,6 +84,17 @@ struct SketchSegmentOptions {
   double smoothScale = 0.002;
   /// The final mask is grown (or, negative, shrunk) by this fraction of D.
   double growScale = 0;
+  /// Paper model only: a sketch whose longest side exceeds maxSide is
+  /// segmented on a copy reduced (INTER_AREA) to that side; the smoothed mask
+  /// is scaled back to the full size (linear) before its cut at half, then
+  /// grown (growScale). The image (the texture) is untouched; a sketch no
+  /// larger than maxSide is segmented as before, bit for bit. 0 works at full
+  /// resolution. Session 8: 2500x2500 bench sketch 1.37 s -> 0.16 s; 30
+  /// synthetic 2048 px sketches mean IoU 0.9843 at full resolution, 0.9838 /
+  /// 0.9843 / 0.9841 at 800 / 1024 / 1280; the 10 real sketches scaled 3x
+  /// 0.9812 at full resolution, 0.9810 / 0.9804 / 0.9807 (a few-pixel gap
+  /// closed or not decides two of them).
+  int maxSide = 1024;
 };
 
 /// Segments a sketch. bgra: CV_8UC4 (or CV_8UC3 BGR, treated as opaque).
