@@ -22,6 +22,21 @@ Similarity2 makeSimilarity(double scale, double degrees, double tx, double ty) {
   return S;
 }
 
+// Zoom and roll about the centre of an n x n picture, then a pan.
+Similarity2 aboutCentre(int n, double scale, double degrees, const Eigen::Vector2d& pan) {
+  Similarity2 S = makeSimilarity(scale, degrees, 0, 0);
+  const Eigen::Vector2d c(n / 2.0, n / 2.0);
+  S.col(2) = c - S.leftCols<2>() * c + pan;
+  return S;
+}
+
+// The picture g seen by a camera that moved by S.
+cv::Mat warpedBy(const cv::Mat& g, const Similarity2& S) {
+  cv::Mat out;
+  cv::warpAffine(g, out, similarityToCv(S), g.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT101);
+  return out;
+}
+
 cv::Point2f applyTo(const Similarity2& S, cv::Point2f p) {
   return {static_cast<float>(S(0, 0) * p.x + S(0, 1) * p.y + S(0, 2)),
           static_cast<float>(S(1, 0) * p.x + S(1, 1) * p.y + S(1, 2))};
@@ -162,12 +177,8 @@ TEST(CameraMotion, TextureMovedByAKnownSimilarityIsRecovered) {
   const int n = 320;
   const cv::Mat g0 = texture(n, 11);
   // Zoom 5%, roll 3 degrees about the centre, pan (6, -4).
-  const Similarity2 about = makeSimilarity(1.05, 3, 0, 0);
-  Similarity2 S = about;
-  const Eigen::Vector2d c(n / 2.0, n / 2.0);
-  S.col(2) = c - about.leftCols<2>() * c + Eigen::Vector2d(6, -4);
-  cv::Mat g1;
-  cv::warpAffine(g0, g1, similarityToCv(S), g0.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT101);
+  const Similarity2 S = aboutCentre(n, 1.05, 3, Eigen::Vector2d(6, -4));
+  cv::Mat g1 = warpedBy(g0, S);
   // The character: a block in the middle that moves on its own.
   cv::Mat allowed(n, n, CV_8UC1, cv::Scalar(255));
   allowed(cv::Rect(110, 110, 100, 100)).setTo(0);
@@ -189,12 +200,8 @@ TEST(CameraMotion, AGuessReachesALargeMotionAndPyramidsGiveTheSameBits) {
   const cv::Mat g0 = texture(n, 11);
   // A fast pan (45, -30) px with zoom 4% and roll 2 degrees about the centre:
   // beyond what LK on two levels reaches from the corners themselves.
-  const Similarity2 about = makeSimilarity(1.04, 2, 0, 0);
-  Similarity2 S = about;
-  const Eigen::Vector2d c(n / 2.0, n / 2.0);
-  S.col(2) = c - about.leftCols<2>() * c + Eigen::Vector2d(45, -30);
-  cv::Mat g1;
-  cv::warpAffine(g0, g1, similarityToCv(S), g0.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT101);
+  const Similarity2 S = aboutCentre(n, 1.04, 2, Eigen::Vector2d(45, -30));
+  const cv::Mat g1 = warpedBy(g0, S);
   const std::vector<cv::Point2f> p0 = backgroundCorners(g0, cv::Mat());
   ASSERT_GE(p0.size(), 100u);
   CameraMotionOptions o;
@@ -247,9 +254,7 @@ TEST(CameraMotion, StillAndFlatPictures) {
   EXPECT_EQ(still.similarity, identitySimilarity());
   // A sub-threshold shift (0.4 px) is still; 2 px is a motion.
   for (double dx : {0.4, 2.0}) {
-    cv::Mat moved;
-    cv::warpAffine(g0, moved, similarityToCv(makeSimilarity(1, 0, dx, 0)), g0.size(), cv::INTER_LINEAR,
-                   cv::BORDER_REFLECT101);
+    const cv::Mat moved = warpedBy(g0, makeSimilarity(1, 0, dx, 0));
     const CameraMotionResult m = estimateCameraMotion(g0, p0, moved);
     EXPECT_EQ(m.status, dx < 0.75 ? CameraMotionStatus::Still : CameraMotionStatus::Moved) << dx;
     if (m.status == CameraMotionStatus::Moved) {
