@@ -49,39 +49,13 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(Threads REQUIRED)
 
-# The library: every stage in src/ (one header per stage in include/sketchanim/).
-file(GLOB SKETCHANIM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
-add_library(sketchanim_core STATIC ${SKETCHANIM_CORE_SOURCES})
-target_include_directories(sketchanim_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_compile_options(sketchanim_core PRIVATE -Wall -Wextra)
-target_link_libraries(sketchanim_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen CGAL::CGAL
-                      nlohmann_json::nlohmann_json Threads::Threads)
-target_compile_definitions(sketchanim_core PUBLIC SKETCHANIM_VERSION="${PROJECT_VERSION}")
-
-# The executable: app/main.cpp plus one app/cmd_*.cpp per subcommand.
-file(GLOB SKETCHANIM_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/app/*.cpp)
-# The studio's page (web/*), embedded in the binary as generated C++.
-file(GLOB_RECURSE SKETCHANIM_WEB_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/*)
-list(FILTER SKETCHANIM_WEB_FILES EXCLUDE REGEX "(~|\\.swp|\\.tmp)$")
-list(SORT SKETCHANIM_WEB_FILES)
-set(SKETCHANIM_WEB_CPP ${CMAKE_BINARY_DIR}/generated/web_assets.cpp)
-string(REPLACE ";" "|" SKETCHANIM_WEB_FILE_ARG "${SKETCHANIM_WEB_FILES}")
-add_custom_command(
-  OUTPUT ${SKETCHANIM_WEB_CPP}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${SKETCHANIM_WEB_CPP} "-DFILES=${SKETCHANIM_WEB_FILE_ARG}"
-          -DROOT=${PROJECT_SOURCE_DIR}/web -P ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
-  DEPENDS ${SKETCHANIM_WEB_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
-  COMMENT "Embedding the studio page (web/)"
-  VERBATIM)
-add_executable(sketchanim ${SKETCHANIM_APP_SOURCES} ${SKETCHANIM_WEB_CPP})
-target_include_directories(sketchanim PRIVATE ${PROJECT_SOURCE_DIR}/app)
-target_compile_options(sketchanim PRIVATE -Wall -Wextra)
-target_link_libraries(sketchanim PRIVATE sketchanim_core CLI11::CLI11)
-if(HTTPLIB_FOUND)
-  target_link_libraries(sketchanim PRIVATE PkgConfig::HTTPLIB)
-  target_compile_definitions(sketchanim PRIVATE SKETCHANIM_HAVE_HTTPLIB=1)
-endif()
-set_target_properties(sketchanim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# The library: one module per folder of src/sketchanim/ (docs/ARCHITECTURE.md),
+# then the studio library and the command-line program in app/.
+include(${PROJECT_SOURCE_DIR}/cmake/SketchAnimModule.cmake)
+add_custom_target(sketchanim_layering)
+add_subdirectory(src/sketchanim)
+add_subdirectory(app)
+sketchanim_layering_check()
 
 if(SKETCHANIM_FUZZ)
   add_subdirectory(fuzz)

@@ -4,7 +4,8 @@ file(GLOB SKETCHANIM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 if(SKETCHANIM_BENCH_SOURCES)
   add_executable(sketchanim_bench ${SKETCHANIM_BENCH_SOURCES})
   target_compile_options(sketchanim_bench PRIVATE -Wall -Wextra)
-  target_link_libraries(sketchanim_bench PRIVATE sketchanim_core benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(sketchanim_bench PRIVATE sketchanim_pipeline sketchanim_io sketchanim_eval
+                        sketchanim_geometry benchmark::benchmark benchmark::benchmark_main)
   set_target_properties(sketchanim_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 endif()
 
@@ -12,6 +13,7 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/quality.cpp)
   add_executable(sketchanim_quality ${CMAKE_CURRENT_SOURCE_DIR}/quality.cpp)
   target_compile_options(sketchanim_quality PRIVATE -Wall -Wextra)
-  target_link_libraries(sketchanim_quality PRIVATE sketchanim_core CLI11::CLI11)
+  target_link_libraries(sketchanim_quality PRIVATE sketchanim_pipeline sketchanim_io sketchanim_eval
+                        sketchanim_geometry CLI11::CLI11 nlohmann_json::nlohmann_json)
   set_target_properties(sketchanim_quality PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 endif()

@@ -12,8 +12,8 @@
 #include <sstream>
 
 #include "bench_shapes.h"
-#include "sketchanim/bbw.h"
-#include "sketchanim/mesh.h"
+#include "sketchanim/rig/bbw.h"
+#include "sketchanim/rig/mesh.h"
 
 namespace {
 

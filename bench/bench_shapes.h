@@ -5,7 +5,7 @@
 #include <Eigen/Core>
 #include <cmath>
 
-#include "sketchanim/skeleton.h"
+#include "sketchanim/core/skeleton.h"
 
 namespace sketchanim::bench {
 

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "sketchanim/camera_motion.h"
-#include "sketchanim/synth.h"
+#include "sketchanim/vision/camera_motion.h"
+#include "sketchanim/eval/synth.h"
 
 namespace {
 

@@ -13,10 +13,10 @@
 #include <random>
 
 #include "bench_shapes.h"
-#include "sketchanim/bbw.h"
-#include "sketchanim/lbs.h"
-#include "sketchanim/mesh.h"
-#include "sketchanim/render.h"
+#include "sketchanim/rig/bbw.h"
+#include "sketchanim/rig/lbs.h"
+#include "sketchanim/rig/mesh.h"
+#include "sketchanim/render/render.h"
 
 namespace {
 

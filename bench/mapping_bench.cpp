@@ -6,11 +6,11 @@
 
 #include <cmath>
 
-#include "sketchanim/contour.h"
-#include "sketchanim/mapping.h"
-#include "sketchanim/mvc.h"
-#include "sketchanim/shape_match.h"
-#include "sketchanim/synth.h"
+#include "sketchanim/geometry/contour.h"
+#include "sketchanim/mapping/mapping.h"
+#include "sketchanim/geometry/mvc.h"
+#include "sketchanim/geometry/shape_match.h"
+#include "sketchanim/eval/synth.h"
 
 namespace {
 

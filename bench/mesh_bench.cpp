@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "sketchanim/mesh.h"
+#include "sketchanim/rig/mesh.h"
 
 namespace {
 

@@ -28,19 +28,20 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "sketchanim/bbw.h"
-#include "sketchanim/contour.h"
-#include "sketchanim/image_io.h"
-#include "sketchanim/lbs.h"
-#include "sketchanim/mapping.h"
-#include "sketchanim/mesh.h"
-#include "sketchanim/metrics.h"
-#include "sketchanim/motion.h"
-#include "sketchanim/pipeline.h"
-#include "sketchanim/segment.h"
-#include "sketchanim/synth.h"
-#include "sketchanim/track.h"
-#include "sketchanim/video_io.h"
+#include "sketchanim/rig/bbw.h"
+#include "sketchanim/geometry/contour.h"
+#include "sketchanim/io/image_io.h"
+#include "sketchanim/rig/lbs.h"
+#include "sketchanim/mapping/mapping.h"
+#include "sketchanim/rig/mesh.h"
+#include "sketchanim/eval/metrics.h"
+#include "sketchanim/rig/motion.h"
+#include "sketchanim/pipeline/pipeline.h"
+#include "sketchanim/segment/segment.h"
+#include "sketchanim/eval/synth.h"
+#include "sketchanim/tracking/track.h"
+#include "sketchanim/io/video_io.h"
+#include "sketchanim/io/json_files.h"
 
 using namespace sketchanim;
 using nlohmann::json;

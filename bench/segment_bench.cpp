@@ -6,9 +6,9 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "sketchanim/contour.h"
-#include "sketchanim/segment.h"
-#include "sketchanim/synth.h"
+#include "sketchanim/geometry/contour.h"
+#include "sketchanim/segment/segment.h"
+#include "sketchanim/eval/synth.h"
 
 namespace {
 

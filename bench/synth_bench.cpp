@@ -2,8 +2,8 @@
 // truth with visibility for every frame) and per-frame rendering.
 #include <benchmark/benchmark.h>
 
-#include "sketchanim/metrics.h"
-#include "sketchanim/synth.h"
+#include "sketchanim/eval/metrics.h"
+#include "sketchanim/eval/synth.h"
 
 namespace {
 

@@ -16,8 +16,8 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "sketchanim/synth.h"
-#include "sketchanim/track.h"
+#include "sketchanim/eval/synth.h"
+#include "sketchanim/tracking/track.h"
 
 namespace {
 

@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
 
-#include "sketchanim/video_io.h"
+#include "sketchanim/io/video_io.h"
 
 namespace {
 namespace fs = std::filesystem;

@@ -3,8 +3,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "sketchanim/error.h"
-#include "sketchanim/gif.h"
+#include "sketchanim/core/error.h"
+#include "sketchanim/io/gif.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace sketchanim;

@@ -5,8 +5,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "sketchanim/error.h"
-#include "sketchanim/image_io.h"
+#include "sketchanim/core/error.h"
+#include "sketchanim/io/image_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace sketchanim;

@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "sketchanim/error.h"
-#include "sketchanim/skeleton.h"
+#include "sketchanim/core/error.h"
+#include "sketchanim/core/skeleton.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace sketchanim;

@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "studio_state.h"
+#include "studio/studio_state.h"
 
 using sketchanim::app::studio::ApiError;
 using sketchanim::app::studio::Studio;

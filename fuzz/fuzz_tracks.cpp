@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "sketchanim/error.h"
-#include "sketchanim/tracks.h"
+#include "sketchanim/core/error.h"
+#include "sketchanim/core/tracks.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace sketchanim;

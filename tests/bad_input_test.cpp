@@ -28,11 +28,12 @@
 #include <string>
 #include <vector>
 
-#include "sketchanim/image_io.h"
-#include "sketchanim/skeleton.h"
-#include "sketchanim/synth.h"
-#include "sketchanim/tracks.h"
-#include "sketchanim/video_io.h"
+#include "sketchanim/io/image_io.h"
+#include "sketchanim/core/skeleton.h"
+#include "sketchanim/eval/synth.h"
+#include "sketchanim/core/tracks.h"
+#include "sketchanim/io/video_io.h"
+#include "sketchanim/io/json_files.h"
 #include "test_util.h"
 
 namespace sketchanim {
@@ -603,7 +604,7 @@ TEST(BadInput, OneFrameVideoTrack) {
 
 // animate with a one-frame video writes a one-frame animation (exit 0).
 // Expected: the same refusal as `track` ("has only 1 frame; there is no motion
-// to transfer"). The fix belongs in app/animate_run.cpp / cmd_animate.cpp
+// to transfer"). The fix belongs in app/cli/animate_run.cpp / cmd_animate.cpp
 // (owned by the lead): refuse when ReaderSource's frame count is < 2.
 TEST(BadInput, OneFrameVideoAnimate) {
   Case c;

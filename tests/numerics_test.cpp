@@ -12,14 +12,14 @@
 #include <string>
 #include <vector>
 
-#include "sketchanim/bbw.h"
-#include "sketchanim/contour.h"
-#include "sketchanim/lbs.h"
-#include "sketchanim/mesh.h"
-#include "sketchanim/motion.h"
-#include "sketchanim/pipeline.h"
-#include "sketchanim/segment.h"
-#include "sketchanim/skeleton.h"
+#include "sketchanim/rig/bbw.h"
+#include "sketchanim/geometry/contour.h"
+#include "sketchanim/rig/lbs.h"
+#include "sketchanim/rig/mesh.h"
+#include "sketchanim/rig/motion.h"
+#include "sketchanim/pipeline/pipeline.h"
+#include "sketchanim/segment/segment.h"
+#include "sketchanim/core/skeleton.h"
 
 using namespace sketchanim;
 

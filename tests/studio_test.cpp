@@ -27,8 +27,8 @@
 #include <thread>
 #include <vector>
 
-#include "sketchanim/gif.h"
-#include "sketchanim/video_io.h"
+#include "sketchanim/io/gif.h"
+#include "sketchanim/io/video_io.h"
 #include "test_util.h"
 
 extern char** environ;

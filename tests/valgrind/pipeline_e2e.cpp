@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
-#include "sketchanim/pipeline.h"
-#include "sketchanim/synth.h"
+#include "sketchanim/pipeline/pipeline.h"
+#include "sketchanim/eval/synth.h"
 
 int main() {
   using namespace sketchanim;

@@ -1,0 +1,65 @@
+// Shared by `animate` and `demo`: run the pipeline on loaded inputs, write the
+// output video, the report and the debug folder.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "cli/command.h"
+#include "sketchanim/pipeline/pipeline.h"
+
+namespace sketchanim::app {
+
+struct AnimateFiles {
+  std::vector<std::string> outs;  ///< output videos / PNG folders (rendered once, written to each)
+  std::string report;    ///< --report (empty: none)
+  std::string debugDir;  ///< --debug (empty: none)
+  std::string videoPath; ///< for the tracked-skeleton debug video (empty: skip)
+  std::string contactSheet;  ///< a contact sheet PNG of output frames (empty: none)
+  /// --preview: the studio's real-time preview data (preview.json, texture.png)
+  /// and the skeletons and tracks as files (empty: none). Format: docs/studio-api.md.
+  std::string previewDir;
+  int startFrame = 0;  ///< --start, recorded in the preview data
+  bool backgroundGiven = false;
+  bool fastEncode = false;  ///< the encoders' faster settings (the fast preset)
+  std::string videoWarningShown;  ///< the reader's warning already printed before the run
+};
+
+/// Runs the pipeline, streaming frames into a writer for each of files.outs.
+/// Frames are rendered with transparency unless a background was given; MP4
+/// outputs composite them over the background colour.
+PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, PipelineOptions options,
+                            const AnimateFiles& files, Context& ctx);
+
+/// Creates a --debug folder (and its parents); an input error when it cannot.
+void makeDebugFolder(const std::string& dir);
+
+/// Writes dir/tracked.mp4 (the tracked skeleton drawn over every frame of the
+/// video; hidden joints drawn as hollow squares) and dir/tracked_sheet.png (8 of them).
+void writeTrackedVideo(const std::string& videoPath, const Tracks& tracks, const Eigen::MatrixX2i& bones,
+                       const std::string& dir, Context& ctx);
+
+/// A FrameSource over a VideoReader.
+class ReaderSource : public FrameSource {
+ public:
+  /// start: frames before it are skipped (the skeleton was drawn on frame
+  /// `start`, which becomes frame 0); refused when the video is not longer.
+  explicit ReaderSource(const std::string& path, int start = 0);
+  ~ReaderSource() override;
+  bool read(cv::Mat& bgr) override;
+  void rewind() override;
+  int width() const override;
+  int height() const override;
+  double fps() const override;
+  int frameCount() const override;
+  /// The reader's note about the file (e.g. a variable frame rate), or "".
+  const std::string& warning() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// "#rrggbb", "white", "black", "grey", "transparent"/"none" -> BGRA; false if not a colour.
+bool parseColour(const std::string& text, cv::Scalar& bgra);
+
+}  // namespace sketchanim::app

@@ -1,0 +1,84 @@
+// sketchanim frames --video V --out DIR [--max-frames N] [--quality Q]:
+// every frame of a video as a JPEG (DIR/000000.jpg, ...) plus DIR/info.json
+// {"width","height","fps","frames","warning"}. The studio's scrubber and its
+// tracked-skeleton overlay show these; the server runs this in a child process
+// so a decoder crash on a hostile file never takes the server down.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli/command.h"
+#include "sketchanim/core/error.h"
+#include "sketchanim/io/fs_util.h"
+#include "sketchanim/io/video_io.h"
+
+namespace sketchanim::app {
+namespace {
+namespace fs = std::filesystem;
+
+struct FramesArgs {
+  std::string video, out;
+  int maxFrames = 900;
+  int quality = 90;
+};
+
+int runFrames(const FramesArgs& a, Context& ctx) {
+  checkOutputPath(a.out, {a.video});
+  std::error_code ec;
+  if (fs::exists(a.out, ec) && !(fs::is_directory(a.out, ec) && fs::is_empty(a.out, ec)))
+    throw inputError(a.out, "already exists and is not an empty folder");
+  VideoReader reader(a.video);
+  const VideoInfo info = reader.info();
+  // Everything goes to a sibling folder first, renamed to DIR when complete.
+  const fs::path part = fs::path(a.out).string() + ".part";
+  fs::remove_all(part, ec);
+  fs::create_directories(part, ec);
+  if (!fs::is_directory(part)) throw inputError(a.out, "cannot create the folder");
+  struct Cleanup {
+    fs::path dir;
+    ~Cleanup() {
+      std::error_code e;
+      if (!dir.empty()) fs::remove_all(dir, e);
+    }
+  } cleanup{part};
+
+  const std::vector<int> params{cv::IMWRITE_JPEG_QUALITY, a.quality};
+  cv::Mat frame;
+  int n = 0;
+  const int expected = std::max(1, std::min(info.frameCount, a.maxFrames));
+  while (n < a.maxFrames && reader.read(frame)) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.jpg", n);
+    if (!cv::imwrite((part / name).string(), frame, params))
+      throw inputError(a.out, "cannot write " + std::string(name) + " (disk full?)");
+    ++n;
+    ctx.progress("frames", n / static_cast<double>(expected));
+  }
+  if (n == 0) throw inputError(a.video, "has no frames");
+  nlohmann::json j = {{"width", info.width},        {"height", info.height}, {"fps", info.fps},
+                      {"frames", info.frameCount},  {"written", n},          {"warning", info.warning}};
+  writeTextFileAtomic((part / "info.json").string(), j.dump(1));
+  if (fs::exists(a.out, ec)) fs::remove(a.out, ec);  // the empty folder checked above
+  fs::rename(part, a.out, ec);
+  if (ec) throw inputError(a.out, "cannot rename the finished folder into place: " + ec.message());
+  cleanup.dir.clear();
+  ctx.info("wrote " + std::to_string(n) + " frames to " + a.out);
+  return 0;
+}
+
+Registrar reg("frames", "Write every frame of a video as a JPEG plus info.json (for the studio)", 75,
+              [](CLI::App& sub, Context& ctx) -> Action {
+                auto a = std::make_shared<FramesArgs>();
+                sub.add_option("--video", a->video, "The video (MP4/MOV/WebM/AVI/GIF or a folder of frames)")
+                    ->required();
+                sub.add_option("--out", a->out, "Output folder (created; must not exist or be empty)")->required();
+                sub.add_option("--max-frames", a->maxFrames, "Write at most this many frames (default 900)")
+                    ->check(CLI::Range(1, 100000));
+                sub.add_option("--quality", a->quality, "JPEG quality (default 90)")->check(CLI::Range(1, 100));
+                return [a, &ctx] { return runFrames(*a, ctx); };
+              });
+
+}  // namespace
+}  // namespace sketchanim::app

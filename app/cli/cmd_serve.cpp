@@ -1,0 +1,210 @@
+// sketchanim serve [--host 127.0.0.1] [--port 8080] [--workdir DIR] ...:
+// the studio, a web page plus the JSON API of docs/studio-api.md. Heavy work
+// runs in child processes of this binary (frames, map, animate), one queue
+// for all users. SIGINT/SIGTERM stop the server: jobs are killed and the
+// temporary work folder is removed.
+#include <pthread.h>
+#include <signal.h>
+#include <spawn.h>
+#include <stdlib.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <httplib.h>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "cli/command.h"
+#include "sketchanim/core/error.h"
+#include "sketchanim/io/fs_util.h"
+#include "studio/studio_child.h"
+#include "studio/studio_http.h"
+#include "studio/studio_state.h"
+
+extern char** environ;
+
+namespace sketchanim::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ServeArgs {
+  std::string host = "127.0.0.1";
+  int port = 8080;
+  std::string workdir, portFile;
+  int jobs = 1;
+  int maxImageMb = 50, maxVideoMb = 200, maxFrames = 900, ttl = 3600, jobTimeout = 600, jobMemoryMb = 4096;
+  int maxProjects = 50;
+  bool open = false;
+};
+
+void openBrowser(const std::string& url) {
+  std::thread([url] {
+    std::string prog = "xdg-open", arg = url;
+    char* argv[] = {prog.data(), arg.data(), nullptr};
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", 01 /*O_WRONLY*/, 0);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", 01, 0);
+    pid_t pid = 0;
+    if (posix_spawnp(&pid, prog.c_str(), &fa, nullptr, argv, environ) == 0) {
+      int status = 0;
+      waitpid(pid, &status, 0);
+    }
+    posix_spawn_file_actions_destroy(&fa);
+  }).detach();
+}
+
+int runServe(const ServeArgs& a, Context& ctx) {
+  using namespace studio;
+  StudioOptions so;
+  so.executable = selfExecutable();
+  if (so.executable.empty()) throw inputError("/proc/self/exe", "cannot find the sketchanim binary to run jobs");
+  so.jobs = a.jobs;
+  so.maxImageBytes = static_cast<std::size_t>(a.maxImageMb) << 20;
+  so.maxVideoBytes = static_cast<std::size_t>(a.maxVideoMb) << 20;
+  so.maxFrames = a.maxFrames;
+  so.ttlSeconds = a.ttl;
+  so.jobTimeoutSeconds = a.jobTimeout;
+  so.jobMemoryMb = a.jobMemoryMb;
+  so.maxProjects = a.maxProjects;
+  so.verbose = ctx.verbose;
+
+  // The work folder: given (created if missing) or a fresh temporary one.
+  bool ownWorkdir = false;
+  if (a.workdir.empty()) {
+    const char* tmp = std::getenv("TMPDIR");
+    std::string pattern = std::string(tmp && *tmp ? tmp : "/tmp") + "/sketchanim-studio-XXXXXX";
+    if (!::mkdtemp(pattern.data())) throw inputError(pattern, "cannot create the work folder");
+    so.workdir = pattern;
+    ownWorkdir = true;
+  } else {
+    std::error_code ec;
+    fs::create_directories(a.workdir, ec);
+    if (!fs::is_directory(a.workdir, ec)) throw inputError(a.workdir, "cannot create the work folder");
+    so.workdir = fs::absolute(a.workdir, ec);
+  }
+
+  const bool loopback = isLoopbackHost(a.host);
+  if (!loopback)
+    ctx.warn("--host " + a.host +
+             ": the studio has no login; anyone who can reach this machine on the network can use it");
+
+  // SIGINT/SIGTERM are taken by one thread (sigwait) that stops the server;
+  // every other thread (and, until exec, every job) has them blocked.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGINT);
+  sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGUSR1);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+  ::signal(SIGPIPE, SIG_IGN);
+
+  auto studioPtr = std::make_unique<Studio>(so);
+  httplib::Server svr;
+  HttpOptions ho;
+  ho.loopbackOnly = loopback;
+  installRoutes(svr, *studioPtr, ho);
+
+  auto cleanup = [&] {
+    studioPtr->stop();
+    if (ownWorkdir) {
+      std::error_code ec;
+      fs::remove_all(so.workdir, ec);
+    }
+  };
+
+  int port = a.port;
+  const std::string bindHost = a.host == "localhost" ? "127.0.0.1" : a.host;
+  bool bound = false;
+  if (a.port == 0) {
+    port = svr.bind_to_any_port(bindHost);
+    bound = port > 0;
+  } else {
+    bound = svr.bind_to_port(bindHost, a.port);
+  }
+  if (!bound) {
+    cleanup();
+    throw inputError("--port " + std::to_string(a.port),
+                     "cannot listen on " + a.host + ":" + std::to_string(a.port) + " (in use? try --port 0)");
+  }
+  studioPtr->start();
+
+  std::atomic<bool> quitting{false}, listenReturned{false};
+  std::thread signals([&] {
+    int sig = 0;
+    sigwait(&sigs, &sig);
+    quitting = true;
+    // stop() does nothing before listen_after_bind() has started: wait for it.
+    while (!listenReturned) {
+      if (svr.is_running()) {
+        svr.stop();
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+
+  const std::string shownHost = a.host.find(':') != std::string::npos ? "[" + a.host + "]" : a.host;
+  const std::string url = "http://" + shownHost + ":" + std::to_string(port) + "/";
+  std::fprintf(stderr, "SketchAnim studio: %s\n", url.c_str());
+  std::fflush(stderr);
+  if (!a.portFile.empty()) {
+    try {
+      writeTextFileAtomic(a.portFile, std::to_string(port) + "\n");
+    } catch (...) {
+      listenReturned = true;
+      pthread_kill(signals.native_handle(), SIGUSR1);
+      signals.join();
+      cleanup();
+      throw;
+    }
+  }
+  if (a.open) openBrowser(url);
+
+  const bool ok = svr.listen_after_bind();
+  listenReturned = true;
+  if (!quitting) pthread_kill(signals.native_handle(), SIGUSR1);
+  signals.join();
+  cleanup();
+  if (!ok && !quitting) throw inputError("--port " + std::to_string(port), "the server stopped unexpectedly");
+  return 0;
+}
+
+Registrar reg("serve", "Run the studio: a web page and HTTP API to animate sketches in the browser", 90,
+              [](CLI::App& sub, Context& ctx) -> Action {
+                auto a = std::make_shared<ServeArgs>();
+                sub.add_option("--host", a->host,
+                               "Address to listen on (default 127.0.0.1; anything else is open to the network)");
+                sub.add_option("--port", a->port, "Port (default 8080; 0 picks a free one)")
+                    ->check(CLI::Range(0, 65535));
+                sub.add_option("--workdir", a->workdir,
+                               "Folder for the projects (default: a new temporary folder, removed on exit)");
+                sub.add_option("--jobs", a->jobs, "Jobs run at once (default 1)")->check(CLI::Range(1, 64));
+                sub.add_option("--max-image-mb", a->maxImageMb, "Largest sketch upload in MB (default 50)")
+                    ->check(CLI::Range(1, 4096));
+                sub.add_option("--max-video-mb", a->maxVideoMb, "Largest video upload in MB (default 200)")
+                    ->check(CLI::Range(1, 16384));
+                sub.add_option("--max-frames", a->maxFrames, "Video frames decoded for the scrubber (default 900)")
+                    ->check(CLI::Range(1, 100000));
+                sub.add_option("--ttl", a->ttl, "Remove projects idle for this many seconds (default 3600)")
+                    ->check(CLI::Range(1, 100000000));
+                sub.add_option("--job-timeout", a->jobTimeout, "Kill a job after this many seconds (default 600)")
+                    ->check(CLI::Range(1, 100000000));
+                sub.add_option("--job-memory-mb", a->jobMemoryMb,
+                               "Address-space limit of a job in MB (default 4096; 0 = none)")
+                    ->check(CLI::Range(0, 1 << 24));
+                sub.add_option("--max-projects", a->maxProjects, "Projects kept at once (default 50)")
+                    ->check(CLI::Range(1, 100000));
+                sub.add_option("--port-file", a->portFile, "Write the port number to this file once listening");
+                sub.add_flag("--open", a->open, "Open the page in the default browser");
+                return [a, &ctx] { return runServe(*a, ctx); };
+              });
+
+}  // namespace
+}  // namespace sketchanim::app

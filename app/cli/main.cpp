@@ -1,0 +1,163 @@
+// sketchanim: animate a hand-drawn sketch with the motion of a video.
+// Exit codes: 0 success, 1 bad input (one line naming the file), 2 bad usage.
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <opencv2/core/utility.hpp>
+
+#include "cli/command.h"
+#include "sketchanim/core/error.h"
+#include "sketchanim/io/image_io.h"
+#include "sketchanim/io/video_io.h"
+
+namespace sketchanim::app {
+
+std::vector<Command>& registry() {
+  static std::vector<Command> commands;
+  return commands;
+}
+
+Context::~Context() {
+  if (progressOut_) std::fclose(progressOut_);
+}
+
+void Context::progress(const std::string& stage, double fraction) {
+  fraction = std::clamp(fraction, 0.0, 1.0);
+  if (!progressFile.empty()) {
+    if (!progressOut_) progressOut_ = std::fopen(progressFile.c_str(), "a");
+    const int percent = static_cast<int>(fraction * 100.0);
+    if (progressOut_ && stage != lastStage_ && !lastStage_.empty() && lastPercent_ < 100)
+      std::fprintf(progressOut_, "%s\t1.000\n", lastStage_.c_str());  // a stage ends when the next begins
+    if (progressOut_ && (stage != lastStage_ || percent != lastPercent_)) {
+      std::fprintf(progressOut_, "%s\t%.3f\n", stage.c_str(), fraction);
+      std::fflush(progressOut_);
+      lastStage_ = stage;
+      lastPercent_ = percent;
+    }
+  }
+  if (stderrIsTty) {
+    int pct = static_cast<int>(fraction * 100.0 + 0.5);
+    std::fprintf(stderr, "\r%-24s %3d%%", stage.c_str(), pct);
+    std::fflush(stderr);
+    progressOpen_ = true;
+  } else if (verbose) {
+    int tenth = static_cast<int>(fraction * 10.0);
+    if (tenth != lastTenth_) {
+      std::fprintf(stderr, "%s %d%%\n", stage.c_str(), tenth * 10);
+      lastTenth_ = tenth;
+    }
+  }
+  if (fraction >= 1.0) lastTenth_ = -1;
+}
+
+void Context::endProgress() {
+  if (progressOpen_) {
+    std::fputc('\n', stderr);
+    progressOpen_ = false;
+  }
+}
+
+void Context::info(const std::string& message) {
+  if (!verbose && !stderrIsTty) return;
+  endProgress();
+  std::fprintf(stderr, "%s\n", message.c_str());
+}
+
+void Context::warn(const std::string& message) {
+  endProgress();
+  std::fprintf(stderr, "warning: %s\n", message.c_str());
+}
+
+}  // namespace sketchanim::app
+
+int main(int argc, char** argv) {
+  using namespace sketchanim::app;
+  cv::setNumThreads(2);
+  Context ctx;
+  ctx.stderrIsTty = ::isatty(STDERR_FILENO) != 0;
+
+  CLI::App app{"sketchanim " SKETCHANIM_VERSION
+               ": animate a hand-drawn sketch with the motion of a video"};
+  app.set_version_flag("--version", std::string(SKETCHANIM_VERSION));
+  app.require_subcommand(1);
+  app.fallthrough();
+  app.add_flag("-v,--verbose", ctx.verbose, "Print progress and details on stderr");
+  auto& il = sketchanim::imageLimitDefaults();
+  auto& vl = sketchanim::videoLimitDefaults();
+  double megapixels = static_cast<double>(il.maxPixels) / (1 << 20);
+  app.add_option("--max-image-side", il.maxSide, "Refuse images wider or taller than this (default 16384)")
+      ->check(CLI::Range(16, 1 << 20));
+  app.add_option("--max-image-megapixels", megapixels, "Refuse images with more pixels than this (default 64)")
+      ->check(CLI::Range(0.001, 1e5));
+  app.add_option("--max-video-side", vl.maxSide, "Refuse videos wider or taller than this (default 4096)")
+      ->check(CLI::Range(16, 1 << 16));
+  app.add_option("--max-video-frames", vl.maxFrames, "Refuse videos with more frames than this (default 10000)")
+      ->check(CLI::Range(1, 1 << 30));
+  app.add_option("--progress-file", ctx.progressFile,
+                 "Append progress lines (stage<TAB>fraction) to this file while running (used by the studio)");
+
+  auto& commands = registry();
+  std::sort(commands.begin(), commands.end(),
+            [](const Command& a, const Command& b) { return a.order < b.order; });
+  std::vector<std::pair<CLI::App*, Action>> actions;
+  for (auto& c : commands) {
+    CLI::App* sub = app.add_subcommand(c.name, c.description);
+    sub->fallthrough();
+    actions.emplace_back(sub, c.setup(*sub, ctx));
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // Bad usage: one line (CLI11 would add "Run with --help ..." on a second).
+    std::string what = e.what();
+    if (argc > 1 && argv[1][0] != '-') {
+      bool known = false;
+      for (const auto& c : commands) known = known || c.name == argv[1];
+      if (!known) {
+        std::string names;
+        for (const auto& c : commands) names += (names.empty() ? "" : ", ") + c.name;
+        what = std::string("unknown command '") + argv[1] + "' (commands: " + names + ")";
+      }
+    }
+    for (char& ch : what)
+      if (ch == '\n' || ch == '\r') ch = ' ';
+    std::string help = "sketchanim --help";
+    for (auto& [sub, action] : actions)
+      if (sub->parsed()) help = "sketchanim " + sub->get_name() + " --help";
+    std::fprintf(stderr, "error: %s (see %s)\n", what.c_str(), help.c_str());
+    return 2;
+  }
+
+  il.maxPixels = static_cast<long long>(megapixels * (1 << 20));
+  for (auto& [sub, action] : actions) {
+    if (!sub->parsed()) continue;
+    try {
+      int code = action();
+      ctx.endProgress();
+      return code;
+    } catch (const sketchanim::InputError& e) {
+      ctx.endProgress();
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 1;
+    } catch (const std::bad_alloc&) {
+      ctx.endProgress();
+      std::fprintf(stderr, "error: out of memory (input too large?)\n");
+      return 1;
+    } catch (const cv::Exception& e) {
+      ctx.endProgress();
+      std::fprintf(stderr, "error: %s\n", e.err.c_str());
+      return 1;
+    } catch (const std::exception& e) {
+      ctx.endProgress();
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 1;
+    }
+  }
+  return 2;
+}

@@ -1,0 +1,390 @@
+#include "studio/studio_http.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <httplib.h>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "studio/studio_sniff.h"
+#include "studio/studio_state.h"
+#include "studio/web_assets.h"
+
+namespace sketchanim::app::studio {
+
+namespace {
+
+using httplib::ContentReader;
+using httplib::Request;
+using httplib::Response;
+using json = nlohmann::json;
+
+constexpr const char* kId = "([0-9a-f]{32})";
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+void sendJson(Response& res, int status, const json& body) {
+  res.status = status;
+  res.set_header("Cache-Control", "no-store");
+  res.set_content(body.dump(), "application/json");
+}
+
+void sendError(Response& res, int status, const std::string& message) {
+  std::string line = message;
+  for (char& c : line)
+    if (c == '\n' || c == '\r') c = ' ';
+  sendJson(res, status, json{{"error", line}});
+}
+
+std::string defaultMessage(int status) {
+  switch (status) {
+    case 400: return "bad request";
+    case 403: return "forbidden";
+    case 404: return "not found";
+    case 405: return "method not allowed";
+    case 413: return "the request body is too large";
+    case 414: return "the request URI is too long";
+    case 416: return "bad range";
+    default: return "error " + std::to_string(status);
+  }
+}
+
+std::string contentType(const std::string& path) {
+  auto dot = path.rfind('.');
+  std::string ext = dot == std::string::npos ? "" : lower(path.substr(dot + 1));
+  static const std::pair<const char*, const char*> types[] = {
+      {"html", "text/html; charset=utf-8"},  {"htm", "text/html; charset=utf-8"},
+      {"js", "text/javascript; charset=utf-8"}, {"mjs", "text/javascript; charset=utf-8"},
+      {"css", "text/css; charset=utf-8"},    {"json", "application/json"},
+      {"svg", "image/svg+xml"},              {"png", "image/png"},
+      {"jpg", "image/jpeg"},                 {"jpeg", "image/jpeg"},
+      {"gif", "image/gif"},                  {"webp", "image/webp"},
+      {"ico", "image/x-icon"},               {"txt", "text/plain; charset=utf-8"},
+      {"woff", "font/woff"},                 {"woff2", "font/woff2"},
+      {"wasm", "application/wasm"},          {"mp4", "video/mp4"},
+      {"webm", "video/webm"},                {"zip", "application/zip"},
+      {"map", "application/json"}};
+  for (const auto& [e, t] : types)
+    if (ext == e) return t;
+  return "application/octet-stream";
+}
+
+/// Serves a file: opened now (a later replacement or deletion does not
+/// disturb the download), streamed when large.
+void sendFile(const Request& req, Response& res, const std::string& path, const std::string& downloadName) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  struct stat st{};
+  if (fd < 0 || ::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    if (fd >= 0) ::close(fd);
+    sendError(res, 404, "the file does not exist (any more)");
+    return;
+  }
+  res.status = 200;
+  res.set_header("Cache-Control", "no-cache");
+  if (req.has_param("download") && req.get_param_value("download") == "1")
+    res.set_header("Content-Disposition", "attachment; filename=\"" + downloadName + "\"");
+  const auto size = static_cast<std::size_t>(st.st_size);
+  const std::string type = contentType(downloadName);
+  if (size <= (4u << 20)) {
+    std::string body(size, '\0');
+    std::size_t got = 0;
+    while (got < size) {
+      ssize_t n = ::pread(fd, body.data() + got, size - got, static_cast<off_t>(got));
+      if (n <= 0) break;
+      got += static_cast<std::size_t>(n);
+    }
+    ::close(fd);
+    body.resize(got);
+    res.set_content(body, type);
+    return;
+  }
+  res.set_content_provider(
+      size, type,
+      [fd](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+        char buf[1 << 16];
+        std::size_t n = std::min(length, sizeof buf);
+        ssize_t r = ::pread(fd, buf, n, static_cast<off_t>(offset));
+        if (r <= 0) return false;
+        return sink.write(buf, static_cast<std::size_t>(r));
+      },
+      [fd](bool) { ::close(fd); });
+}
+
+struct Body {
+  std::string data;
+  std::size_t total = 0;
+  bool tooLarge = false;
+};
+
+/// Reads the request body up to limit bytes (the rest is read and dropped,
+/// so the connection stays in step).
+Body readBody(const ContentReader& reader, std::size_t limit) {
+  Body b;
+  reader([&](const char* data, std::size_t n) {
+    b.total += n;
+    if (b.data.size() + n > limit) b.tooLarge = true;
+    if (!b.tooLarge) b.data.append(data, n);
+    return true;
+  });
+  return b;
+}
+
+json parseJsonBody(const Body& b, const HttpOptions& o, bool emptyIsObject) {
+  if (b.tooLarge)
+    throw ApiError(413, "the JSON body is larger than " + std::to_string(o.maxJsonBytes >> 20) + " MB");
+  if (b.data.find_first_not_of(" \t\r\n") == std::string::npos) {
+    if (emptyIsObject) return json::object();
+    throw ApiError(400, "the request needs a JSON body");
+  }
+  try {
+    return json::parse(b.data);
+  } catch (const json::exception& e) {
+    throw ApiError(400, std::string("the body is not valid JSON: ") + e.what());
+  }
+}
+
+std::string mb(std::size_t bytes) { return std::to_string(bytes >> 20) + " MB"; }
+
+std::string imageTooLarge(const Studio& s) {
+  return "the image is larger than " + mb(s.options().maxImageBytes) + " (raise the limit with --max-image-mb)";
+}
+std::string videoTooLarge(const Studio& s) {
+  return "the video is larger than " + mb(s.options().maxVideoBytes) + " (raise the limit with --max-video-mb)";
+}
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+/// The host part of a Host header or an Origin ("http://host:port").
+std::string hostPart(std::string v) {
+  if (auto scheme = v.find("://"); scheme != std::string::npos) v = v.substr(scheme + 3);
+  if (!v.empty() && v[0] == '[') {
+    auto close = v.find(']');
+    return close == std::string::npos ? v : v.substr(0, close + 1);
+  }
+  auto colon = v.find(':');
+  return colon == std::string::npos ? v : v.substr(0, colon);
+}
+
+template <class F>
+httplib::Server::Handler guarded(F f) {
+  return [f](const Request& req, Response& res) {
+    try {
+      f(req, res);
+    } catch (const ApiError& e) {
+      sendError(res, e.status, e.what());
+    }
+  };
+}
+
+template <class F>
+httplib::Server::HandlerWithContentReader guardedReader(F f) {
+  return [f](const Request& req, Response& res, const ContentReader& reader) {
+    try {
+      f(req, res, reader);
+    } catch (const ApiError& e) {
+      sendError(res, e.status, e.what());
+    }
+  };
+}
+
+}  // namespace
+
+bool isLoopbackHost(const std::string& host) {
+  std::string h = lower(host);
+  return h == "localhost" || h == "::1" || h == "[::1]" || h.rfind("127.", 0) == 0;
+}
+
+void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
+  Studio* s = &studio;
+  const auto& so = studio.options();
+  svr.set_payload_max_length(std::max({so.maxImageBytes, so.maxVideoBytes, o.maxJsonBytes}) + 1);
+
+  svr.set_error_handler(httplib::Server::HandlerWithResponse([s](const Request& req, Response& res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    std::string message = defaultMessage(res.status);
+    if (res.status == 413) {
+      if (endsWith(req.path, "/sketch")) message = imageTooLarge(*s);
+      if (endsWith(req.path, "/video")) message = videoTooLarge(*s);
+    }
+    if (res.status == 404) message = "not found: " + req.method + " " + req.path.substr(0, 200);
+    sendError(res, res.status, message);
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+  svr.set_exception_handler([](const Request&, Response& res, std::exception_ptr ep) {
+    std::string what = "internal error";
+    try {
+      if (ep) std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what += std::string(": ") + e.what();
+    } catch (...) {
+    }
+    sendError(res, 500, what);
+  });
+  // Refuse an upload that says it is too large before its body is sent.
+  svr.set_expect_100_continue_handler([s, o](const Request& req, Response& res) {
+    std::size_t length = 0;
+    try {
+      length = static_cast<std::size_t>(std::stoull(req.get_header_value("Content-Length")));
+    } catch (...) {
+      return 100;
+    }
+    if (endsWith(req.path, "/sketch") && length > s->options().maxImageBytes) {
+      sendError(res, 413, imageTooLarge(*s));
+      return 413;
+    }
+    if (endsWith(req.path, "/video") && length > s->options().maxVideoBytes) {
+      sendError(res, 413, videoTooLarge(*s));
+      return 413;
+    }
+    if (!endsWith(req.path, "/sketch") && !endsWith(req.path, "/video") && length > o.maxJsonBytes) {
+      sendError(res, 413, "the request body is larger than " + mb(o.maxJsonBytes));
+      return 413;
+    }
+    return 100;
+  });
+  if (o.loopbackOnly) {
+    svr.set_pre_routing_handler([](const Request& req, Response& res) {
+      const std::string host = hostPart(req.get_header_value("Host"));
+      const bool hostOk = host == "localhost" || host == "127.0.0.1" || host == "[::1]";
+      bool originOk = true;
+      if (req.has_header("Origin")) {
+        const std::string origin = req.get_header_value("Origin");
+        const std::string oh = hostPart(origin);
+        originOk = oh == "localhost" || oh == "127.0.0.1" || oh == "[::1]";
+      }
+      if (hostOk && originOk) return httplib::Server::HandlerResponse::Unhandled;
+      res.set_header("Connection", "close");
+      sendError(res, 403,
+                hostOk ? "requests from other sites are refused (Origin is not this machine)"
+                       : "this server only answers to localhost, 127.0.0.1 or [::1] (Host header refused)");
+      return httplib::Server::HandlerResponse::Handled;
+    });
+  }
+
+  // ---- projects
+  svr.Post("/api/projects", guardedReader([s](const Request&, Response& res, const ContentReader& r) {
+             readBody(r, 0);
+             sendJson(res, 201, s->createProject());
+           }));
+  svr.Get(std::string("/api/projects/") + kId,
+          guarded([s](const Request& req, Response& res) { sendJson(res, 200, s->project(req.matches[1])); }));
+  svr.Delete(std::string("/api/projects/") + kId, guarded([s](const Request& req, Response& res) {
+               s->deleteProject(req.matches[1]);
+               res.status = 204;
+             }));
+
+  // ---- uploads
+  svr.Put(std::string("/api/projects/") + kId + "/sketch",
+          guardedReader([s](const Request& req, Response& res, const ContentReader& r) {
+            const std::string id = req.matches[1];
+            s->project(id);  // 404 before reading a large body
+            Body b = readBody(r, s->options().maxImageBytes);
+            if (b.tooLarge) throw ApiError(413, imageTooLarge(*s));
+            sendJson(res, 200, s->putSketch(id, std::move(b.data)));
+          }));
+  svr.Put(std::string("/api/projects/") + kId + "/video",
+          guardedReader([s](const Request& req, Response& res, const ContentReader& r) {
+            const std::string id = req.matches[1];
+            const std::string path = s->videoUploadPath(id);
+            std::FILE* f = std::fopen(path.c_str(), "wb");
+            std::string head;
+            std::size_t total = 0;
+            bool tooLarge = false, writeFailed = f == nullptr;
+            const std::size_t limit = s->options().maxVideoBytes;
+            r([&](const char* data, std::size_t n) {
+              if (head.size() < 64) head.append(data, std::min<std::size_t>(n, 64 - head.size()));
+              total += n;
+              if (total > limit) tooLarge = true;
+              if (!tooLarge && !writeFailed && std::fwrite(data, 1, n, f) != n) writeFailed = true;
+              return true;
+            });
+            if (f && std::fclose(f) != 0) writeFailed = true;
+            auto drop = [&] { std::remove(path.c_str()); };
+            if (tooLarge) {
+              drop();
+              throw ApiError(413, videoTooLarge(*s));
+            }
+            const std::string type = sniffVideo(head);
+            if (type.empty()) {
+              drop();
+              throw ApiError(415, "video: not a video we accept (MP4/MOV, WebM/MKV, AVI or animated GIF), judged by "
+                                  "its content");
+            }
+            if (writeFailed) {
+              drop();
+              s->project(id);  // 404 when the project went away meanwhile
+              throw ApiError(500, "cannot store the video (disk full?)");
+            }
+            sendJson(res, 202, s->putVideo(id, path, type));
+          }));
+  svr.Get(std::string("/api/projects/") + kId + "/sketch.png", guarded([s](const Request& req, Response& res) {
+            sendFile(req, res, s->sketchFile(req.matches[1]), "sketch.png");
+          }));
+  svr.Get(std::string("/api/projects/") + kId + "/frames/([0-9]{1,9})\\.jpg",
+          guarded([s](const Request& req, Response& res) {
+            const long n = std::stol(req.matches[2]);
+            sendFile(req, res, s->frameFile(req.matches[1], n), "frame.jpg");
+          }));
+
+  // ---- skeletons
+  svr.Put(std::string("/api/projects/") + kId + "/skeleton",
+          guardedReader([s, o](const Request& req, Response& res, const ContentReader& r) {
+            json body = parseJsonBody(readBody(r, o.maxJsonBytes), o, false);
+            sendJson(res, 200, s->putSkeleton(req.matches[1], body));
+          }));
+  svr.Put(std::string("/api/projects/") + kId + "/sketch-skeleton",
+          guardedReader([s, o](const Request& req, Response& res, const ContentReader& r) {
+            json body = parseJsonBody(readBody(r, o.maxJsonBytes), o, false);
+            sendJson(res, 200, s->putSketchSkeleton(req.matches[1], body));
+          }));
+
+  // ---- jobs
+  svr.Post(std::string("/api/projects/") + kId + "/map",
+           guardedReader([s](const Request& req, Response& res, const ContentReader& r) {
+             readBody(r, 0);
+             sendJson(res, 202, s->startMap(req.matches[1]));
+           }));
+  svr.Post(std::string("/api/projects/") + kId + "/animate",
+           guardedReader([s, o](const Request& req, Response& res, const ContentReader& r) {
+             json body = parseJsonBody(readBody(r, o.maxJsonBytes), o, true);
+             sendJson(res, 202, s->startAnimate(req.matches[1], body));
+           }));
+  svr.Get(std::string("/api/jobs/") + kId,
+          guarded([s](const Request& req, Response& res) { sendJson(res, 200, s->job(req.matches[1])); }));
+  svr.Delete(std::string("/api/jobs/") + kId, guarded([s](const Request& req, Response& res) {
+               s->cancelJob(req.matches[1]);
+               res.status = 204;
+             }));
+
+  // ---- results
+  svr.Get(std::string("/api/projects/") + kId + "/results/(.+)", guarded([s](const Request& req, Response& res) {
+            const std::string name = req.matches[2];
+            sendFile(req, res, s->resultFile(req.matches[1], name), name);
+          }));
+
+  // ---- the page
+  svr.Get("/.*", guarded([](const Request& req, Response& res) {
+            if (req.path.rfind("/api/", 0) == 0 || req.path == "/api")
+              throw ApiError(404, "not found: " + req.method + " " + req.path.substr(0, 200));
+            const std::string path = req.path == "/" ? "/index.html" : req.path;
+            for (const auto& a : webAssets())
+              if (a.path == path) {
+                res.status = 200;
+                res.set_header("Cache-Control", "no-cache");
+                res.set_content(a.data.data(), a.data.size(), contentType(path));
+                return;
+              }
+            throw ApiError(404, "not found: " + req.path.substr(0, 200));
+          }));
+}
+
+}  // namespace sketchanim::app::studio

@@ -1,0 +1,122 @@
+#include "sketchanim/io/fs_util.h"
+
+#include <array>
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "sketchanim/core/error.h"
+
+namespace sketchanim {
+namespace fs = std::filesystem;
+
+std::string readTextFile(const std::string& path, std::size_t maxBytes) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw inputError(path, "file not found");
+  if (fs::is_directory(path, ec)) throw inputError(path, "is a directory, expected a file");
+  auto size = fs::file_size(path, ec);
+  if (!ec && size > maxBytes)
+    throw inputError(path, "file is too large (" + std::to_string(size) + " bytes, limit " +
+                               std::to_string(maxBytes) + ")");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw inputError(path, std::string("cannot open: ") + std::strerror(errno));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw inputError(path, "read error");
+  return ss.str();
+}
+
+bool samePath(const fs::path& a, const fs::path& b) {
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+  return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec);
+}
+
+namespace {
+// "dir/frames/" names the folder "dir/frames".
+fs::path withoutTrailingSlash(const std::string& path) {
+  fs::path p(path);
+  while (p.filename().empty() && p.has_parent_path() && p.parent_path() != p) p = p.parent_path();
+  return p;
+}
+}  // namespace
+
+void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs) {
+  if (out.empty()) throw InputError("output path is empty");
+  for (const auto& in : inputs) {
+    if (!in.empty() && samePath(out, in))
+      throw inputError(out, "output would overwrite the input " + in + "; choose another name");
+  }
+  fs::path parent = withoutTrailingSlash(out).parent_path();
+  std::error_code ec;
+  if (!parent.empty() && !fs::is_directory(parent, ec)) {
+    if (fs::exists(parent, ec))
+      throw inputError(out, "output folder " + parent.string() + " is not a folder (it is a file)");
+    throw inputError(out, "output folder " + parent.string() + " does not exist");
+  }
+}
+
+namespace {
+std::atomic<int> tempCounter{0};
+}
+
+AtomicOutput::AtomicOutput(std::string finalPath) : final_(withoutTrailingSlash(finalPath).string()) {
+  fs::path p(final_);
+  std::string name = "." + p.stem().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+                     std::to_string(tempCounter++) + p.extension().string();
+  temp_ = (p.parent_path() / name).string();
+}
+
+AtomicOutput::~AtomicOutput() {
+  if (!committed_) {
+    std::error_code ec;
+    fs::remove_all(temp_, ec);
+  }
+}
+
+void AtomicOutput::commit() {
+  std::error_code ec;
+  if (fs::is_directory(final_, ec) && fs::is_directory(temp_, ec)) fs::remove_all(final_, ec);
+  fs::rename(temp_, final_, ec);
+  if (ec) throw inputError(final_, "cannot rename the finished output into place: " + ec.message());
+  committed_ = true;
+}
+
+void writeTextFileAtomic(const std::string& path, const std::string& text) {
+  AtomicOutput out(path);
+  {
+    std::FILE* f = std::fopen(out.tempPath().c_str(), "wb");
+    if (!f) throw inputError(path, std::string("cannot write: ") + std::strerror(errno));
+    std::size_t n = std::fwrite(text.data(), 1, text.size(), f);
+    bool flushed = std::fflush(f) == 0;
+    int err = errno;
+    bool closed = std::fclose(f) == 0;
+    if (n != text.size() || !flushed || !closed)
+      throw inputError(path, std::string("write failed: ") + std::strerror(err ? err : EIO));
+  }
+  out.commit();
+}
+
+std::uint32_t crc32(const void* data, std::size_t size, std::uint32_t crc) {
+  static const std::array<std::uint32_t, 256> table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t n = 0; n < 256; ++n) {
+      std::uint32_t c = n;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[n] = c;
+    }
+    return t;
+  }();
+  const auto* p = static_cast<const unsigned char*>(data);
+  crc = ~crc;
+  for (std::size_t i = 0; i < size; ++i) crc = table[(crc ^ p[i]) & 0xFF] ^ (crc >> 8);
+  return ~crc;
+}
+
+}  // namespace sketchanim

@@ -1,0 +1,189 @@
+// End to end: a small synthetic case through the whole pipeline, in process
+// and through `sketchanim animate`.
+#include "sketchanim/pipeline/pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "sketchanim/io/image_io.h"
+#include "sketchanim/eval/synth.h"
+#include "sketchanim/core/tracks.h"
+#include "sketchanim/io/video_io.h"
+#include "sketchanim/io/json_files.h"
+#include "test_util.h"
+
+using namespace sketchanim;
+namespace fs = std::filesystem;
+
+namespace {
+
+SynthCase smallCase() {
+  SynthOptions so;
+  so.seed = 3;
+  so.kind = SynthKind::Biped;
+  so.motion = SynthMotion::Wave;
+  so.frames = 10;
+  so.videoWidth = 192;
+  so.videoHeight = 192;
+  so.fps = 10;
+  so.sketchSide = 240;
+  so.background = 1;
+  so.transparentSketch = false;
+  so.motionBlur = false;
+  return makeSynthCase(so);
+}
+
+
+struct PipelineRun {
+  PipelineResult result;
+  std::vector<cv::Mat> frames;
+  int width = 0, height = 0;
+};
+
+PipelineInput inputOf(const SynthCase& c) {
+  PipelineInput in;
+  in.sketch = c.sketch;
+  in.sketchHasAlpha = c.sketchTransparent;
+  in.videoSkeleton = c.videoSkeleton;
+  return in;
+}
+
+PipelineRun runPipeline(const SynthCase& c, int threads = 2) {
+  PipelineInput in = inputOf(c);
+  MemoryFrameSource src(renderSynthFramesBgr(c), c.fps);
+  PipelineOptions opt;
+  opt.size = 160;
+  opt.threads = threads;
+  PipelineRun run;
+  run.result = animate(
+      in, src, opt, [&](int w, int h, double) { run.width = w, run.height = h; },
+      [&](const cv::Mat& f, int) { run.frames.push_back(f.clone()); });
+  return run;
+}
+
+}  // namespace
+
+TEST(Pipeline, AnimatesASyntheticCase) {
+  SynthCase c = smallCase();
+  PipelineRun run = runPipeline(c);
+  const PipelineResult& r = run.result;
+  ASSERT_EQ(static_cast<int>(run.frames.size()), c.frames);
+  EXPECT_EQ(r.outputFrames, c.frames);
+  EXPECT_EQ(std::max(run.width, run.height), 160);
+  EXPECT_EQ(r.tracks.frameCount(), c.frames);
+  // Not blank: the drawing covers a good part of each frame.
+  for (const cv::Mat& f : run.frames) {
+    cv::Mat alpha;
+    cv::extractChannel(f, alpha, 3);
+    EXPECT_GT(cv::countNonZero(alpha > 128), f.total() / 20);
+  }
+  // It moves: the waving arm changes the last frame against the first.
+  cv::Mat diff;
+  cv::absdiff(run.frames.front(), run.frames.back(), diff);
+  EXPECT_GT(cv::mean(diff)[3] + cv::mean(diff)[0], 0.5);
+  // The sketch bones point like the video's (pose matching and Eq. 3).
+  EXPECT_LT(r.meanBoneAngleErrorDeg, 1e-6);
+  // Skinning keeps the mesh mostly intact (folds are counted, not yet zero).
+  for (int flipped : r.flippedTriangles) EXPECT_LT(flipped, r.mesh.F.rows() / 10);
+  // The rest skeleton sits inside the drawing.
+  for (int j = 0; j < r.restSkeleton.jointCount(); ++j) {
+    int x = std::clamp(static_cast<int>(r.restSkeleton.joints(j, 0)), 0, r.sketchMask.cols - 1);
+    int y = std::clamp(static_cast<int>(r.restSkeleton.joints(j, 1)), 0, r.sketchMask.rows - 1);
+    EXPECT_GT(r.sketchMask.at<uchar>(y, x), 0) << "joint " << j;
+  }
+  auto report = nlohmann::json::parse(pipelineReportJson(r));
+  EXPECT_TRUE(report["timings_ms"].contains("track"));
+  EXPECT_EQ(report["sizes"]["joints"], 15);
+}
+
+TEST(Pipeline, SameInputsSameFramesOnOneOrTwoThreads) {
+  SynthCase c = smallCase();
+  PipelineRun a = runPipeline(c, 2), b = runPipeline(c, 2), one = runPipeline(c, 1);
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  ASSERT_EQ(a.frames.size(), one.frames.size());
+  for (std::size_t k = 0; k < a.frames.size(); ++k) {
+    EXPECT_EQ(cv::norm(a.frames[k], b.frames[k], cv::NORM_INF), 0.0) << "frame " << k;
+    EXPECT_EQ(cv::norm(a.frames[k], one.frames[k], cv::NORM_INF), 0.0) << "frame " << k;
+  }
+  EXPECT_EQ(a.result.warnings, one.result.warnings);
+  // Stage timings are all reported whichever stages overlapped.
+  for (const char* stage : {"segment_sketch", "segment_frame", "map", "track", "mesh", "weights", "render"}) {
+    auto has = [&](const PipelineResult& r) {
+      return std::any_of(r.timings.begin(), r.timings.end(), [&](const StageTiming& t) { return t.stage == stage; });
+    };
+    EXPECT_TRUE(has(a.result) && has(one.result)) << stage;
+  }
+}
+
+TEST(Pipeline, AFailingSinkStopsTheRunCleanly) {
+  // The sink throws (e.g. the disk is full) while the second render thread
+  // is ahead: the error reaches the caller and the thread is joined.
+  SynthCase c = smallCase();
+  PipelineInput in = inputOf(c);
+  MemoryFrameSource src(renderSynthFramesBgr(c), c.fps);
+  PipelineOptions opt;
+  opt.size = 96;
+  int seen = 0;
+  EXPECT_THROW(animate(in, src, opt, {},
+                       [&](const cv::Mat&, int k) {
+                         ++seen;
+                         if (k == 2) throw std::runtime_error("disk full");
+                       }),
+               std::runtime_error);
+  EXPECT_EQ(seen, 3);
+}
+
+// The case's video skeleton as dir/k.json and its frames as a folder dir/video.
+static void writeSkeletonAndFrames(const SynthCase& c, const fs::path& dir) {
+  writeSkeleton((dir / "k.json").string(), c.videoSkeleton);
+  fs::create_directories(dir / "video");
+  std::vector<cv::Mat> frames = renderSynthFramesBgr(c);
+  for (int f = 0; f < c.frames; ++f) writePng((dir / "video" / ("f" + std::to_string(f) + ".png")).string(), frames[f]);
+}
+
+TEST(Pipeline, TrackCommandWritesTheTrackedSkeletonVideo) {
+  auto dir = sketchanim::testing::freshTempDir();
+  SynthCase c = smallCase();
+  writeSkeletonAndFrames(c, dir);
+  auto r = sketchanim::testing::runCli({"track", "--video", (dir / "video").string(), "--skeleton",
+                                        (dir / "k.json").string(), "--out", (dir / "t.json").string(), "--tracker",
+                                        "fast", "--debug", (dir / "debug" / "sub").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(readTracks((dir / "t.json").string()).frameCount(), c.frames);
+  ASSERT_TRUE(fs::exists(dir / "debug" / "sub" / "tracked.mp4"));
+  EXPECT_TRUE(fs::exists(dir / "debug" / "sub" / "tracked_sheet.png"));
+  VideoReader video((dir / "debug" / "sub" / "tracked.mp4").string());
+  EXPECT_EQ(video.info().width, c.width);
+  int n = 0;
+  for (cv::Mat f; video.read(f);) ++n;
+  EXPECT_EQ(n, c.frames);
+}
+
+TEST(Pipeline, AnimateCommandWritesOutputsReportAndDebug) {
+  auto dir = sketchanim::testing::freshTempDir();
+  SynthCase c = smallCase();
+  writePng((dir / "sketch.png").string(), c.sketch);
+  writeSkeletonAndFrames(c, dir);
+  auto r = sketchanim::testing::runCli({"animate", "--sketch", (dir / "sketch.png").string(), "--video",
+                                        (dir / "video").string(), "--skeleton", (dir / "k.json").string(), "--out",
+                                        (dir / "out.gif").string(), "--size", "128", "--report",
+                                        (dir / "report.json").string(), "--debug", (dir / "debug").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "out.gif"));
+  auto report = nlohmann::json::parse(sketchanim::testing::readFile(dir / "report.json"));
+  EXPECT_EQ(report["frames"]["output"], c.frames);
+  for (const char* f : {"sketch_mask.png", "frame_mask.png", "sketch_skeleton.json", "tracks.json", "weights.png",
+                        "sketch_mesh.png", "contact_sheet.png", "tracked.mp4"})
+    EXPECT_TRUE(fs::exists(dir / "debug" / f)) << f;
+  // Bad input: the skeleton as the output is refused, nothing is overwritten.
+  std::string before = sketchanim::testing::readFile(dir / "k.json");
+  auto bad = sketchanim::testing::runCli({"animate", "--sketch", (dir / "sketch.png").string(), "--video",
+                                          (dir / "video").string(), "--skeleton", (dir / "k.json").string(), "--out",
+                                          (dir / "k.json").string()});
+  EXPECT_EQ(bad.exitCode, 1);
+  EXPECT_EQ(sketchanim::testing::readFile(dir / "k.json"), before);
+}

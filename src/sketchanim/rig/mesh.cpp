@@ -1,0 +1,603 @@
+// Stage 11: sketch mesh (CGAL constrained Delaunay triangulation + Poisson-disk
+// samples + skeleton vertices + optional Delaunay refinement). CGAL is used in
+// this translation unit only.
+#include "sketchanim/rig/mesh.h"
+
+#include <cstdio>
+#include <string>
+
+#include "sketchanim/geometry/contour.h"
+
+#include <CGAL/Constrained_Delaunay_triangulation_2.h>
+#include <CGAL/Delaunay_mesh_face_base_2.h>
+#include <CGAL/Delaunay_mesh_size_criteria_2.h>
+#include <CGAL/Delaunay_mesh_vertex_base_2.h>
+#include <CGAL/Delaunay_mesher_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <queue>
+#include <random>
+#include <unordered_map>
+
+namespace sketchanim {
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Vb = CGAL::Delaunay_mesh_vertex_base_2<K>;
+using Fb = CGAL::Delaunay_mesh_face_base_2<K>;
+using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
+using CDT = CGAL::Constrained_Delaunay_triangulation_2<K, Tds, CGAL::Exact_predicates_tag>;
+using Criteria = CGAL::Delaunay_mesh_size_criteria_2<CDT>;
+using Mesher = CGAL::Delaunay_mesher_2<CDT, Criteria>;
+using CPoint = K::Point_2;
+
+struct P2 {
+  double x, y;
+};
+
+double dist2PointSegment(P2 p, P2 a, P2 b, double* tOut = nullptr) {
+  double dx = b.x - a.x, dy = b.y - a.y;
+  double len2 = dx * dx + dy * dy;
+  double t = len2 > 0 ? ((p.x - a.x) * dx + (p.y - a.y) * dy) / len2 : 0.0;
+  t = std::clamp(t, 0.0, 1.0);
+  double qx = a.x + t * dx - p.x, qy = a.y + t * dy - p.y;
+  if (tOut) *tOut = t;
+  return qx * qx + qy * qy;
+}
+
+/// Segments of a closed polygon bucketed on a uniform grid (distance queries)
+/// and in horizontal bands (point-in-polygon by crossing number).
+class PolygonIndex {
+ public:
+  PolygonIndex(const std::vector<P2>& poly, double cell) : poly_(poly), cell_(cell) {
+    minX_ = maxX_ = poly[0].x;
+    minY_ = maxY_ = poly[0].y;
+    for (auto& p : poly) {
+      minX_ = std::min(minX_, p.x), maxX_ = std::max(maxX_, p.x);
+      minY_ = std::min(minY_, p.y), maxY_ = std::max(maxY_, p.y);
+    }
+    nx_ = std::max(1, static_cast<int>(std::ceil((maxX_ - minX_) / cell_)) + 1);
+    ny_ = std::max(1, static_cast<int>(std::ceil((maxY_ - minY_) / cell_)) + 1);
+    cells_.assign(static_cast<size_t>(nx_) * ny_, {});
+    bands_.assign(ny_, {});
+    int n = static_cast<int>(poly.size());
+    for (int i = 0; i < n; ++i) {
+      P2 a = poly[i], b = poly[(i + 1) % n];
+      int x0 = cx(std::min(a.x, b.x)), x1 = cx(std::max(a.x, b.x));
+      int y0 = cy(std::min(a.y, b.y)), y1 = cy(std::max(a.y, b.y));
+      for (int y = y0; y <= y1; ++y) {
+        bands_[y].push_back(i);
+        for (int x = x0; x <= x1; ++x) cells_[static_cast<size_t>(y) * nx_ + x].push_back(i);
+      }
+    }
+  }
+
+  /// Crossing-number test (a point exactly on the boundary may go either way).
+  bool inside(P2 p) const {
+    if (p.y < minY_ || p.y > maxY_ || p.x < minX_ || p.x > maxX_) return false;
+    int n = static_cast<int>(poly_.size());
+    bool in = false;
+    for (int i : bands_[cy(p.y)]) {
+      P2 a = poly_[i], b = poly_[(i + 1) % n];
+      if ((a.y > p.y) != (b.y > p.y)) {
+        double x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+        if (p.x < x) in = !in;
+      }
+    }
+    return in;
+  }
+
+  /// Distance from p to the polygon's boundary if below radius, else radius.
+  double distance(P2 p, double radius, int* segOut = nullptr, double* tOut = nullptr) const {
+    int n = static_cast<int>(poly_.size());
+    double best2 = radius * radius;
+    int x0 = cx(p.x - radius), x1 = cx(p.x + radius), y0 = cy(p.y - radius), y1 = cy(p.y + radius);
+    if (segOut) *segOut = -1;
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        for (int i : cells_[static_cast<size_t>(y) * nx_ + x]) {
+          double t = 0;
+          double d2 = dist2PointSegment(p, poly_[i], poly_[(i + 1) % n], &t);
+          if (d2 < best2 || (segOut && *segOut < 0 && d2 <= best2)) {
+            best2 = d2;
+            if (segOut) *segOut = i, *tOut = t;
+          }
+        }
+    return std::sqrt(best2);
+  }
+
+  /// Exact nearest segment (brute force; used for the few joints only).
+  double nearest(P2 p, int* seg, double* t) const {
+    int n = static_cast<int>(poly_.size());
+    double best2 = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      double ti = 0;
+      double d2 = dist2PointSegment(p, poly_[i], poly_[(i + 1) % n], &ti);
+      if (d2 < best2) best2 = d2, *seg = i, *t = ti;
+    }
+    return std::sqrt(best2);
+  }
+
+ private:
+  int cx(double x) const {
+    return std::clamp(static_cast<int>(std::floor((x - minX_) / cell_)), 0, nx_ - 1);
+  }
+  int cy(double y) const {
+    return std::clamp(static_cast<int>(std::floor((y - minY_) / cell_)), 0, ny_ - 1);
+  }
+  const std::vector<P2>& poly_;
+  double cell_;
+  double minX_, maxX_, minY_, maxY_;
+  int nx_ = 1, ny_ = 1;
+  std::vector<std::vector<int>> cells_;
+  std::vector<std::vector<int>> bands_;
+};
+
+/// Points bucketed on a grid for "is any point closer than r" queries.
+class PointGrid {
+ public:
+  PointGrid(double minX, double minY, double maxX, double maxY, double cell)
+      : minX_(minX), minY_(minY), cell_(cell) {
+    nx_ = std::max(1, static_cast<int>(std::ceil((maxX - minX) / cell)) + 1);
+    ny_ = std::max(1, static_cast<int>(std::ceil((maxY - minY) / cell)) + 1);
+    cells_.assign(static_cast<size_t>(nx_) * ny_, {});
+  }
+  void add(P2 p) {
+    pts_.push_back(p);
+    cells_[index(cx(p.x), cy(p.y))].push_back(static_cast<int>(pts_.size()) - 1);
+  }
+  bool anyWithin(P2 p, double r) const {
+    int x0 = cx(p.x - r), x1 = cx(p.x + r), y0 = cy(p.y - r), y1 = cy(p.y + r);
+    double r2 = r * r;
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        for (int i : cells_[index(x, y)]) {
+          double dx = pts_[i].x - p.x, dy = pts_[i].y - p.y;
+          if (dx * dx + dy * dy < r2) return true;
+        }
+    return false;
+  }
+  const std::vector<P2>& points() const { return pts_; }
+
+ private:
+  size_t index(int x, int y) const { return static_cast<size_t>(y) * nx_ + x; }
+  int cx(double x) const {
+    return std::clamp(static_cast<int>(std::floor((x - minX_) / cell_)), 0, nx_ - 1);
+  }
+  int cy(double y) const {
+    return std::clamp(static_cast<int>(std::floor((y - minY_) / cell_)), 0, ny_ - 1);
+  }
+  double minX_, minY_, cell_;
+  int nx_ = 1, ny_ = 1;
+  std::vector<std::vector<int>> cells_;
+  std::vector<P2> pts_;
+};
+
+/// Uniform double in [0,1) from a 32-bit Mersenne twister, the same on every
+/// standard library (std::uniform_real_distribution is not).
+double uniform01(std::mt19937& rng) { return rng() * (1.0 / 4294967296.0); }
+
+/// Marks faces inside the boundary: parity of constrained edges crossed on the
+/// way from the infinite face (the CDT's face nesting level is odd inside).
+// Marks the faces inside the polygon: nesting levels from the infinite face,
+// one level per crossed boundary edge. Only constrained edges that lie on the
+// polygon count (an edge is on it when both ends and its midpoint are): bone
+// constraints inside the shape, even one running from boundary to boundary,
+// do not change what is inside.
+void markDomain(CDT& cdt, const PolygonIndex& polygon, double tolerance) {
+  auto onPolygon = [&](double x, double y) { return polygon.distance({x, y}, tolerance) < tolerance; };
+  auto isBoundary = [&](CDT::Face_handle f, int i) {
+    if (!cdt.is_constrained(CDT::Edge(f, i))) return false;
+    const CPoint &a = f->vertex(CDT::cw(i))->point(), &b = f->vertex(CDT::ccw(i))->point();
+    return onPolygon(a.x(), a.y()) && onPolygon(b.x(), b.y()) &&
+           onPolygon(0.5 * (a.x() + b.x()), 0.5 * (a.y() + b.y()));
+  };
+  for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->set_in_domain(false);
+  std::unordered_map<CDT::Face_handle, int> level;
+  std::queue<CDT::Face_handle> frontier;
+  std::queue<CDT::Face_handle> next;
+  level[cdt.infinite_face()] = 0;
+  frontier.push(cdt.infinite_face());
+  for (int lv = 0; !frontier.empty(); ++lv) {
+    while (!frontier.empty()) {
+      auto f = frontier.front();
+      frontier.pop();
+      f->set_in_domain(lv % 2 == 1);
+      for (int i = 0; i < 3; ++i) {
+        auto nb = f->neighbor(i);
+        if (level.count(nb)) continue;
+        if (isBoundary(f, i)) {
+          next.push(nb);
+        } else {
+          level[nb] = lv;
+          frontier.push(nb);
+        }
+      }
+    }
+    // Faces reached across the boundary start the next level (skip any already
+    // reached at this level through another path).
+    std::queue<CDT::Face_handle> fresh;
+    while (!next.empty()) {
+      auto f = next.front();
+      next.pop();
+      if (level.count(f)) continue;
+      level[f] = lv + 1;
+      fresh.push(f);
+    }
+    std::swap(frontier, fresh);
+  }
+}
+
+double angleAt(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+  Eigen::Vector2d u = b - a, v = c - a;
+  return std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v));
+}
+
+}  // namespace
+
+Eigen::VectorXd triangleMinAngles(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F) {
+  Eigen::VectorXd out(F.rows());
+  const double toDeg = 180.0 / M_PI;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    Eigen::Vector2d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    out(f) = toDeg * std::min({angleAt(a, b, c), angleAt(b, c, a), angleAt(c, a, b)});
+  }
+  return out;
+}
+
+MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
+                     const MeshOptions& opt) {
+  MeshResult res;
+  auto fail = [&](const std::string& msg) {
+    res.status = MeshResult::Status::Error;
+    res.message = msg;
+    res.mesh = Mesh{};
+    return res;
+  };
+  if (boundary.rows() < 3) return fail("boundary has fewer than 3 points");
+  if (!boundary.allFinite()) return fail("boundary has non-finite coordinates");
+  if (skeleton.joints.size() > 0 && !skeleton.joints.allFinite())
+    return fail("skeleton has non-finite joint coordinates");
+  double area = signedArea(boundary);
+  if (!(area > 0)) return fail("boundary area is not positive (wrong orientation or degenerate)");
+  const int nj = skeleton.jointCount();
+  for (int b = 0; b < skeleton.boneCount(); ++b)
+    for (int e = 0; e < 2; ++e)
+      if (skeleton.bones(b, e) < 0 || skeleton.bones(b, e) >= nj)
+        return fail("bone " + std::to_string(b) + " has a joint index out of range");
+
+  // Boundary points, dropping exact consecutive duplicates.
+  std::vector<P2> poly;
+  for (Eigen::Index i = 0; i < boundary.rows(); ++i) {
+    P2 p{boundary(i, 0), boundary(i, 1)};
+    if (!poly.empty() && poly.back().x == p.x && poly.back().y == p.y) continue;
+    poly.push_back(p);
+  }
+  while (poly.size() > 1 && poly.front().x == poly.back().x && poly.front().y == poly.back().y)
+    poly.pop_back();
+  if (poly.size() < 3) return fail("boundary has fewer than 3 distinct points");
+
+  double perimeter = 0;
+  for (size_t i = 0; i < poly.size(); ++i) {
+    P2 a = poly[i], b = poly[(i + 1) % poly.size()];
+    perimeter += std::hypot(b.x - a.x, b.y - a.y);
+  }
+  const double r = opt.spacing > 0 ? opt.spacing
+                                   : opt.spacingFactor * perimeter / static_cast<double>(poly.size());
+  if (!(r > 0) || !std::isfinite(r)) return fail("mesh spacing is not positive");
+  const double boneStep = opt.boneSpacing > 0 ? opt.boneSpacing : 0.5 * r;
+  const double clearance = opt.boundaryClearance * r;
+  res.spacing = r;
+
+  // Joints outside (or on) the boundary are spliced into the nearest edge.
+  {
+    PolygonIndex index(poly, r);
+    struct Splice {
+      int seg;
+      double t;
+      int joint;
+    };
+    std::vector<Splice> splices;
+    std::vector<int> replaceVertex(poly.size(), -1);
+    for (int j = 0; j < nj; ++j) {
+      P2 p{skeleton.joints(j, 0), skeleton.joints(j, 1)};
+      int seg = -1;
+      double t = 0;
+      double d = index.nearest(p, &seg, &t);
+      bool in = index.inside(p);
+      if (!in && d > opt.maxOutside * r)
+        return fail("joint " + std::to_string(j) + " lies " + std::to_string(d) +
+                    " px outside the boundary");
+      if (in && d >= opt.snapDistance * r) continue;
+      // Reuse a boundary vertex when the joint is close to one.
+      P2 a = poly[seg], b = poly[(seg + 1) % poly.size()];
+      double len = std::hypot(b.x - a.x, b.y - a.y);
+      int vtx = -1;
+      if (t * len < 0.25 * r) vtx = seg;
+      else if ((1 - t) * len < 0.25 * r) vtx = static_cast<int>((seg + 1) % poly.size());
+      if (vtx >= 0 && replaceVertex[vtx] < 0) {
+        replaceVertex[vtx] = j;
+      } else {
+        splices.push_back({seg, t, j});
+      }
+      ++res.snappedJoints;
+    }
+    if (res.snappedJoints > 0) {
+      std::sort(splices.begin(), splices.end(), [](const Splice& a, const Splice& b) {
+        return a.seg != b.seg ? a.seg < b.seg : (a.t != b.t ? a.t < b.t : a.joint < b.joint);
+      });
+      std::vector<P2> out;
+      size_t k = 0;
+      for (size_t i = 0; i < poly.size(); ++i) {
+        int rj = replaceVertex[i];
+        out.push_back(rj >= 0 ? P2{skeleton.joints(rj, 0), skeleton.joints(rj, 1)} : poly[i]);
+        for (; k < splices.size() && splices[k].seg == static_cast<int>(i); ++k)
+          out.push_back({skeleton.joints(splices[k].joint, 0), skeleton.joints(splices[k].joint, 1)});
+      }
+      poly.swap(out);
+    }
+  }
+
+  PolygonIndex index(poly, r);
+  double minX = poly[0].x, maxX = poly[0].x, minY = poly[0].y, maxY = poly[0].y;
+  for (auto& p : poly) {
+    minX = std::min(minX, p.x), maxX = std::max(maxX, p.x);
+    minY = std::min(minY, p.y), maxY = std::max(maxY, p.y);
+  }
+  for (int j = 0; j < nj; ++j) {
+    minX = std::min(minX, skeleton.joints(j, 0)), maxX = std::max(maxX, skeleton.joints(j, 0));
+    minY = std::min(minY, skeleton.joints(j, 1)), maxY = std::max(maxY, skeleton.joints(j, 1));
+  }
+
+  // Skeleton points: joints, then bone samples that are inside and clear of the
+  // boundary and of other skeleton points.
+  PointGrid grid(minX, minY, maxX, maxY, r);
+  for (int j = 0; j < nj; ++j) grid.add({skeleton.joints(j, 0), skeleton.joints(j, 1)});
+  std::vector<P2> boneSamples;
+  // Bone chains for the constrained edges: consecutive skeleton points along a
+  // bone (a joint is -1 - j, a bone sample its index), unless a clipped sample
+  // lies between them (the bone leaves the shape there).
+  std::vector<std::pair<int, int>> chainLinks;
+  int clipped = 0;
+  {
+    PointGrid skel(minX, minY, maxX, maxY, boneStep);
+    for (int j = 0; j < nj; ++j) skel.add({skeleton.joints(j, 0), skeleton.joints(j, 1)});
+    for (int b = 0; b < skeleton.boneCount(); ++b) {
+      P2 a{skeleton.joints(skeleton.bones(b, 0), 0), skeleton.joints(skeleton.bones(b, 0), 1)};
+      P2 c{skeleton.joints(skeleton.bones(b, 1), 0), skeleton.joints(skeleton.bones(b, 1), 1)};
+      double len = std::hypot(c.x - a.x, c.y - a.y);
+      int n = static_cast<int>(std::ceil(len / boneStep - 1e-9));
+      int prev = -1 - skeleton.bones(b, 0);
+      bool broken = false;
+      for (int i = 1; i < n; ++i) {
+        double t = static_cast<double>(i) / n;
+        P2 p{a.x + t * (c.x - a.x), a.y + t * (c.y - a.y)};
+        if (!index.inside(p) || index.distance(p, clearance) < clearance) {
+          ++clipped;
+          broken = true;
+          continue;
+        }
+        if (skel.anyWithin(p, 0.5 * boneStep)) continue;
+        skel.add(p);
+        grid.add(p);
+        boneSamples.push_back(p);
+        int here = static_cast<int>(boneSamples.size()) - 1;
+        if (!broken) chainLinks.emplace_back(prev, here);
+        prev = here;
+        broken = false;
+      }
+      if (!broken && len > 0) chainLinks.emplace_back(prev, -1 - skeleton.bones(b, 1));
+    }
+  }
+  res.boneSamples = static_cast<int>(boneSamples.size());
+
+  // Poisson-disk interior samples (Bridson), grown from the skeleton points and
+  // restarted from a scan so that every part of the shape is reached.
+  std::vector<P2> samples;
+  {
+    std::mt19937 rng(opt.seed);
+    auto acceptable = [&](P2 p) {
+      return index.inside(p) && index.distance(p, clearance) >= clearance && !grid.anyWithin(p, r);
+    };
+    std::vector<P2> active = grid.points();
+    auto grow = [&]() {
+      while (!active.empty()) {
+        size_t pick = std::min(active.size() - 1, static_cast<size_t>(uniform01(rng) * active.size()));
+        P2 c = active[pick];
+        bool found = false;
+        for (int k = 0; k < opt.poissonAttempts; ++k) {
+          double ang = 2 * M_PI * uniform01(rng);
+          double rad = r * (1.0 + uniform01(rng));
+          P2 p{c.x + rad * std::cos(ang), c.y + rad * std::sin(ang)};
+          if (!acceptable(p)) continue;
+          grid.add(p);
+          samples.push_back(p);
+          active.push_back(p);
+          found = true;
+          break;
+        }
+        if (!found) {
+          active[pick] = active.back();
+          active.pop_back();
+        }
+      }
+    };
+    grow();
+    const double step = 0.5 * r;
+    for (double y = minY + 0.5 * step; y < maxY; y += step)
+      for (double x = minX + 0.5 * step; x < maxX; x += step) {
+        P2 p{x, y};
+        if (!acceptable(p)) continue;
+        grid.add(p);
+        samples.push_back(p);
+        active.push_back(p);
+        grow();
+      }
+  }
+  res.interiorSamples = static_cast<int>(samples.size());
+
+  // Constrained Delaunay triangulation.
+  CDT cdt;
+  std::vector<CDT::Vertex_handle> bv;
+  bv.reserve(poly.size());
+  CDT::Face_handle hint;
+  for (auto& p : poly) {
+    auto v = cdt.insert(CPoint(p.x, p.y), hint);
+    hint = v->face();
+    bv.push_back(v);
+  }
+  for (size_t i = 0; i < bv.size(); ++i) {
+    auto a = bv[i], b = bv[(i + 1) % bv.size()];
+    if (a != b) cdt.insert_constraint(a, b);
+  }
+  std::vector<CDT::Vertex_handle> jv(nj);
+  for (int j = 0; j < nj; ++j) {
+    jv[j] = cdt.insert(CPoint(skeleton.joints(j, 0), skeleton.joints(j, 1)), hint);
+    hint = jv[j]->face();
+  }
+  std::vector<CDT::Vertex_handle> sv;
+  sv.reserve(boneSamples.size());
+  for (auto& p : boneSamples) {
+    sv.push_back(cdt.insert(CPoint(p.x, p.y), hint));
+    hint = sv.back()->face();
+  }
+  for (auto& p : samples) hint = cdt.insert(CPoint(p.x, p.y), hint)->face();
+
+  // Bones as constrained edges: every link of a bone chain that stays inside
+  // the polygon and crosses no other link (bones drawn across each other
+  // would need new vertices at the crossing; those links are left free).
+  {
+    auto pointOf = [&](int id) {
+      return id < 0 ? P2{skeleton.joints(-1 - id, 0), skeleton.joints(-1 - id, 1)} : boneSamples[id];
+    };
+    auto handleOf = [&](int id) { return id < 0 ? jv[-1 - id] : sv[id]; };
+    auto orient = [](P2 a, P2 b, P2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); };
+    auto properCross = [&](P2 a, P2 b, P2 c, P2 d) {
+      double d1 = orient(a, b, c), d2 = orient(a, b, d), d3 = orient(c, d, a), d4 = orient(c, d, b);
+      return ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
+    };
+    const size_t nl = chainLinks.size();
+    std::vector<char> keep(nl, 1);
+    for (size_t i = 0; i < nl; ++i) {
+      P2 a = pointOf(chainLinks[i].first), b = pointOf(chainLinks[i].second);
+      if (handleOf(chainLinks[i].first) == handleOf(chainLinks[i].second)) keep[i] = 0;
+      for (size_t e = 0; keep[i] && e < poly.size(); ++e)
+        if (properCross(a, b, poly[e], poly[(e + 1) % poly.size()])) keep[i] = 0;
+      for (size_t k = 0; keep[i] && k < nl; ++k)
+        if (k != i && properCross(a, b, pointOf(chainLinks[k].first), pointOf(chainLinks[k].second))) keep[i] = 0;
+    }
+    for (size_t i = 0; i < nl; ++i)
+      if (keep[i]) {
+        cdt.insert_constraint(handleOf(chainLinks[i].first), handleOf(chainLinks[i].second));
+        ++res.boneConstraints;
+      }
+  }
+
+  markDomain(cdt, index, 1e-7 * r);
+  if (opt.refine) {
+    size_t before = cdt.number_of_vertices();
+    Mesher mesher(cdt);
+    mesher.set_criteria(Criteria(opt.refineShapeBound, opt.refineMaxEdge > 0 ? opt.refineMaxEdge * r : 0.0));
+    mesher.init(true);
+    mesher.refine_mesh();
+    res.steinerPoints = static_cast<int>(cdt.number_of_vertices() - before);
+    markDomain(cdt, index, 1e-7 * r);
+  }
+
+  // Extract faces inside, numbering vertices in first-use order.
+  std::unordered_map<CDT::Vertex_handle, int> vid;
+  std::vector<Eigen::Vector2d> verts;
+  std::vector<Eigen::Vector3i> faces;
+  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+    if (!f->is_in_domain()) continue;
+    Eigen::Vector3i tri;
+    for (int i = 0; i < 3; ++i) {
+      auto v = f->vertex(i);
+      auto it = vid.find(v);
+      if (it == vid.end()) {
+        it = vid.emplace(v, static_cast<int>(verts.size())).first;
+        verts.emplace_back(v->point().x(), v->point().y());
+      }
+      tri(i) = it->second;
+    }
+    faces.push_back(tri);
+  }
+  if (faces.empty()) return fail("triangulation has no triangle inside the boundary");
+  Mesh& m = res.mesh;
+  m.V.resize(static_cast<Eigen::Index>(verts.size()), 2);
+  for (size_t i = 0; i < verts.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = verts[i];
+  m.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t i = 0; i < faces.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) = faces[i];
+  m.jointVertex.assign(nj, -1);
+  for (int j = 0; j < nj; ++j) {
+    auto it = vid.find(jv[j]);
+    if (it == vid.end()) return fail("joint " + std::to_string(j) + " is not inside the mesh");
+    m.jointVertex[j] = it->second;
+  }
+
+  // Boundary loop: edges used by one triangle, chained in triangle orientation.
+  {
+    std::map<std::pair<int, int>, int> edgeUse;
+    for (auto& t : faces)
+      for (int i = 0; i < 3; ++i) {
+        int a = t(i), b = t((i + 1) % 3);
+        edgeUse[{std::min(a, b), std::max(a, b)}]++;
+      }
+    std::unordered_map<int, int> nextOf;
+    int start = -1;
+    for (auto& t : faces)
+      for (int i = 0; i < 3; ++i) {
+        int a = t(i), b = t((i + 1) % 3);
+        if (edgeUse[{std::min(a, b), std::max(a, b)}] == 1) {
+          nextOf[a] = b;
+          if (start < 0 || a < start) start = a;
+        }
+      }
+    std::vector<int> loop;
+    for (int v = start; v >= 0 && loop.size() <= nextOf.size();) {
+      loop.push_back(v);
+      auto it = nextOf.find(v);
+      if (it == nextOf.end() || it->second == start) break;
+      v = it->second;
+    }
+    m.boundaryLoop = Eigen::Map<Eigen::VectorXi>(loop.data(), static_cast<Eigen::Index>(loop.size()));
+    if (loop.size() != nextOf.size()) {
+      res.status = MeshResult::Status::Warning;
+      res.message = "mesh boundary is not one simple loop (" + std::to_string(nextOf.size()) +
+                    " boundary edges, loop of " + std::to_string(loop.size()) + ")";
+    }
+  }
+
+  Eigen::VectorXd angles = triangleMinAngles(m.V, m.F);
+  res.minAngleDeg = angles.minCoeff();
+  res.meanMinAngleDeg = angles.mean();
+  res.area = 0;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    Eigen::Vector2d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    res.area += 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
+  }
+  auto warn = [&res](const std::string& message) {
+    res.message += (res.status == MeshResult::Status::Warning ? "; " : "") + message;
+    res.status = MeshResult::Status::Warning;
+  };
+  if (clipped > 0) warn(std::to_string(clipped) + " bone samples outside or too near the boundary were dropped");
+  // Slivers only where the outline forces them (a spike or a hairline
+  // narrower than the spacing): said, since they can stretch when animated.
+  constexpr double kSliverDeg = 5.0;
+  const long slivers = (angles.array() < kSliverDeg).count();
+  if (slivers > 0) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "%ld thin triangles (smallest angle %.2g deg) where the outline narrows below the mesh spacing; "
+                  "they may stretch when animated",
+                  slivers, res.minAngleDeg);
+    warn(buf);
+  }
+  return res;
+}
+
+}  // namespace sketchanim

@@ -1,0 +1,241 @@
+// Sketch mesh: square and L-shape meshes checked for orientation, coverage
+// (area), joints as exact vertices, quality, topology (Euler characteristic of
+// a disk), boundary loop, determinism; joints near or outside the boundary.
+#include "sketchanim/rig/mesh.h"
+#include "sketchanim/geometry/contour.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+namespace sketchanim {
+namespace {
+
+/// Polygon through the corners (positive area), each side sampled at `step`.
+Eigen::MatrixX2d resampled(const std::vector<Eigen::Vector2d>& corners, double step) {
+  std::vector<Eigen::Vector2d> pts;
+  for (size_t i = 0; i < corners.size(); ++i) {
+    Eigen::Vector2d a = corners[i], b = corners[(i + 1) % corners.size()];
+    int n = std::max(1, static_cast<int>(std::round((b - a).norm() / step)));
+    for (int k = 0; k < n; ++k) pts.push_back(a + (b - a) * (static_cast<double>(k) / n));
+  }
+  Eigen::MatrixX2d m(pts.size(), 2);
+  for (size_t i = 0; i < pts.size(); ++i) m.row(i) = pts[i];
+  return m;
+}
+
+// (x, y) with y down; positive shoelace area on these numbers.
+Eigen::MatrixX2d square() { return resampled({{0, 0}, {100, 0}, {100, 100}, {0, 100}}, 5); }
+Eigen::MatrixX2d lShape() {
+  return resampled({{0, 0}, {60, 0}, {60, 40}, {120, 40}, {120, 100}, {0, 100}}, 5);
+}
+
+Skeleton makeSkeleton(const std::vector<Eigen::Vector2d>& joints, const std::vector<std::pair<int, int>>& bones) {
+  Skeleton s;
+  s.joints.resize(joints.size(), 2);
+  for (size_t i = 0; i < joints.size(); ++i) {
+    s.joints.row(i) = joints[i];
+    s.names.push_back("j" + std::to_string(i));
+  }
+  s.bones.resize(bones.size(), 2);
+  for (size_t i = 0; i < bones.size(); ++i) s.bones.row(i) << bones[i].first, bones[i].second;
+  return s;
+}
+
+bool insidePolygon(const Eigen::MatrixX2d& p, Eigen::Vector2d q) {
+  bool in = false;
+  for (Eigen::Index i = 0, n = p.rows(); i < n; ++i) {
+    Eigen::Vector2d a = p.row(i), b = p.row((i + 1) % n);
+    if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < a.x() + (q.y() - a.y()) / (b.y() - a.y()) * (b.x() - a.x()))
+      in = !in;
+  }
+  return in;
+}
+
+void expectGoodMesh(const MeshResult& r, const Eigen::MatrixX2d& boundary, const Skeleton& s,
+                    double minAngle = 20.0) {
+  ASSERT_NE(r.status, MeshResult::Status::Error) << r.message;
+  const Mesh& m = r.mesh;
+  ASSERT_GT(m.F.rows(), 0);
+  double area = 0;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    Eigen::Vector2d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    double sa = 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
+    EXPECT_GT(sa, 0) << "triangle " << f;
+    area += sa;
+    EXPECT_TRUE(insidePolygon(boundary, (a + b + c) / 3)) << "triangle " << f;
+  }
+  double polyArea = signedArea(boundary);
+  EXPECT_NEAR(area, polyArea, 1e-6 * polyArea);
+  EXPECT_NEAR(r.area, area, 1e-9 * polyArea);
+  // Joints are vertices, exactly.
+  ASSERT_EQ(static_cast<int>(m.jointVertex.size()), s.jointCount());
+  for (int j = 0; j < s.jointCount(); ++j) {
+    EXPECT_EQ(m.V(m.jointVertex[j], 0), s.joints(j, 0));
+    EXPECT_EQ(m.V(m.jointVertex[j], 1), s.joints(j, 1));
+  }
+  // Topology: a disk, V - E + F = 1, every vertex used, boundary edges form the loop.
+  std::map<std::pair<int, int>, int> edges;
+  std::set<int> used;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int i = 0; i < 3; ++i) {
+      int a = m.F(f, i), b = m.F(f, (i + 1) % 3);
+      ++edges[{std::min(a, b), std::max(a, b)}];
+      used.insert(a);
+    }
+  EXPECT_EQ(static_cast<Eigen::Index>(used.size()), m.V.rows());
+  EXPECT_EQ(m.V.rows() - static_cast<Eigen::Index>(edges.size()) + m.F.rows(), 1);
+  int boundaryEdges = 0;
+  for (auto& [e, n] : edges) {
+    EXPECT_LE(n, 2);
+    boundaryEdges += n == 1;
+  }
+  EXPECT_EQ(m.boundaryLoop.size(), boundaryEdges);
+  Eigen::MatrixX2d loop(m.boundaryLoop.size(), 2);
+  for (Eigen::Index i = 0; i < loop.rows(); ++i) loop.row(i) = m.V.row(m.boundaryLoop(i));
+  EXPECT_NEAR(signedArea(loop), polyArea, 1e-6 * polyArea);
+  // Quality.
+  EXPECT_GT(r.minAngleDeg, minAngle);
+  EXPECT_NEAR(r.minAngleDeg, triangleMinAngles(m.V, m.F).minCoeff(), 1e-12);
+}
+
+// Every bone is a chain of mesh edges: the vertices on its segment, in order,
+// are joined by edges (the bones are constrained edges), except where links
+// were left free (crossing bones): at most `freeLinks` such gaps in all.
+void expectBonesAreEdgeChains(const Mesh& m, const Skeleton& s, int freeLinks = 0) {
+  std::set<std::pair<int, int>> edges;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int i = 0; i < 3; ++i) {
+      int a = m.F(f, i), b = m.F(f, (i + 1) % 3);
+      edges.insert({std::min(a, b), std::max(a, b)});
+    }
+  int gaps = 0, links = 0;
+  for (int b = 0; b < s.boneCount(); ++b) {
+    Eigen::Vector2d p = s.joints.row(s.bones(b, 0)), q = s.joints.row(s.bones(b, 1));
+    Eigen::Vector2d d = q - p;
+    std::vector<std::pair<double, int>> on;
+    for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+      Eigen::Vector2d v = m.V.row(i);
+      double t = (v - p).dot(d) / d.squaredNorm();
+      if (t >= -1e-12 && t <= 1 + 1e-12 && (p + t * d - v).norm() < 1e-7) on.emplace_back(t, static_cast<int>(i));
+    }
+    std::sort(on.begin(), on.end());
+    ASSERT_GE(on.size(), 2u) << "bone " << b;
+    for (size_t k = 0; k + 1 < on.size(); ++k, ++links) {
+      int a = on[k].second, c = on[k + 1].second;
+      gaps += edges.count({std::min(a, c), std::max(a, c)}) ? 0 : 1;
+    }
+  }
+  EXPECT_LE(gaps, freeLinks) << "of " << links << " links";
+}
+
+TEST(Mesh, SquareWithSkeleton) {
+  Eigen::MatrixX2d b = square();
+  Skeleton s = makeSkeleton({{50, 20}, {50, 50}, {50, 80}, {20, 50}, {80, 50}}, {{0, 1}, {1, 2}, {1, 3}, {1, 4}});
+  MeshResult r = buildMesh(b, s);
+  expectGoodMesh(r, b, s);
+  EXPECT_EQ(r.status, MeshResult::Status::Ok) << r.message;
+  EXPECT_GT(r.interiorSamples, 50);
+  EXPECT_GT(r.boneSamples, 20);
+  // Bone samples lie exactly on the bones (so they become weight handles).
+  int onBone = 0;
+  for (Eigen::Index i = 0; i < r.mesh.V.rows(); ++i)
+    if (r.mesh.V(i, 0) == 50.0 && r.mesh.V(i, 1) > 20 && r.mesh.V(i, 1) < 80) ++onBone;
+  EXPECT_GE(onBone, 10);
+  expectBonesAreEdgeChains(r.mesh, s);
+  EXPECT_GT(r.boneConstraints, 20);
+}
+
+TEST(Mesh, BoneFromBoundaryToBoundaryKeepsTheWholeShape) {
+  // Both joints on the outline: the bone's constrained edges cut the square
+  // in two, yet both halves are meshed.
+  Eigen::MatrixX2d b = square();
+  Skeleton s = makeSkeleton({{0, 50}, {50, 50}, {100, 50}}, {{0, 1}, {1, 2}});
+  MeshResult r = buildMesh(b, s);
+  expectGoodMesh(r, b, s);
+  expectBonesAreEdgeChains(r.mesh, s);
+}
+
+TEST(Mesh, CrossingBonesAreMeshedWithTheCrossingLinksFree) {
+  Eigen::MatrixX2d b = square();
+  Skeleton s = makeSkeleton({{20, 50}, {80, 50}, {50, 20}, {50, 80}}, {{0, 1}, {1, 2}, {2, 3}});
+  MeshResult r = buildMesh(b, s);
+  expectGoodMesh(r, b, s);
+  EXPECT_GT(r.boneConstraints, 10);
+  expectBonesAreEdgeChains(r.mesh, s, 2);
+}
+
+TEST(Mesh, LShape) {
+  Eigen::MatrixX2d b = lShape();
+  Skeleton s = makeSkeleton({{30, 20}, {30, 70}, {100, 70}}, {{0, 1}, {1, 2}});
+  MeshResult r = buildMesh(b, s);
+  expectGoodMesh(r, b, s);
+  // Spacing follows the boundary: the factor times the mean edge, 5 px.
+  EXPECT_NEAR(r.spacing, MeshOptions{}.spacingFactor * 5.0, 1e-9);
+  expectBonesAreEdgeChains(r.mesh, s);
+}
+
+TEST(Mesh, WithoutRefinementStillValid) {
+  Eigen::MatrixX2d b = lShape();
+  Skeleton s = makeSkeleton({{30, 20}, {30, 70}, {100, 70}}, {{0, 1}, {1, 2}});
+  MeshOptions opt;
+  opt.refine = false;
+  MeshResult r = buildMesh(b, s, opt);
+  expectGoodMesh(r, b, s, 5.0);
+  EXPECT_EQ(r.steinerPoints, 0);
+}
+
+TEST(Mesh, Deterministic) {
+  Eigen::MatrixX2d b = lShape();
+  Skeleton s = makeSkeleton({{30, 20}, {30, 70}, {100, 70}}, {{0, 1}, {1, 2}});
+  MeshResult r1 = buildMesh(b, s), r2 = buildMesh(b, s);
+  EXPECT_TRUE(r1.mesh.V == r2.mesh.V);
+  EXPECT_TRUE(r1.mesh.F == r2.mesh.F);
+  MeshOptions other;
+  other.seed = 7;
+  MeshResult r3 = buildMesh(b, s, other);
+  EXPECT_FALSE(r3.mesh.V.rows() == r1.mesh.V.rows() && r3.mesh.V == r1.mesh.V);
+}
+
+TEST(Mesh, JointNearAndOutsideTheBoundary) {
+  Eigen::MatrixX2d b = square();
+  // Joint 2 is 1e-3 px inside the top edge, joint 3 is half a pixel outside
+  // the left edge, joint 4 exactly on a boundary vertex; bone 1-3 crosses the boundary.
+  Skeleton s = makeSkeleton({{50, 50}, {50, 20}, {47.5, 0.001}, {-0.5, 50}, {100, 50}},
+                            {{0, 1}, {1, 2}, {0, 3}, {0, 4}});
+  MeshResult r = buildMesh(b, s);
+  ASSERT_NE(r.status, MeshResult::Status::Error) << r.message;
+  EXPECT_GE(r.snappedJoints, 2);  // the outside one and the one on the vertex
+  const Mesh& m = r.mesh;
+  for (int j = 0; j < s.jointCount(); ++j) {
+    EXPECT_EQ(m.V(m.jointVertex[j], 0), s.joints(j, 0)) << j;
+    EXPECT_EQ(m.V(m.jointVertex[j], 1), s.joints(j, 1)) << j;
+  }
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    Eigen::Vector2d a = m.V.row(m.F(f, 0)), bb = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    EXPECT_GT((bb - a).x() * (c - a).y() - (bb - a).y() * (c - a).x(), 0);
+  }
+  // The outside joint is on the mesh boundary.
+  bool onLoop = false;
+  for (Eigen::Index i = 0; i < m.boundaryLoop.size(); ++i) onLoop |= m.boundaryLoop(i) == m.jointVertex[3];
+  EXPECT_TRUE(onLoop);
+  // Area grew by the small spliced triangle only.
+  EXPECT_NEAR(r.area, 10000.0, 5.0);
+}
+
+TEST(Mesh, FarOutsideJointAndBadPolygonsAreErrors) {
+  Skeleton s = makeSkeleton({{50, 50}, {50, 150}}, {{0, 1}});
+  EXPECT_EQ(buildMesh(square(), s).status, MeshResult::Status::Error);
+  Skeleton ok = makeSkeleton({{50, 50}, {50, 60}}, {{0, 1}});
+  Eigen::MatrixX2d cw = square().colwise().reverse();
+  EXPECT_EQ(buildMesh(cw, ok).status, MeshResult::Status::Error);
+  Eigen::MatrixX2d two(2, 2);
+  two << 0, 0, 1, 1;
+  EXPECT_EQ(buildMesh(two, ok).status, MeshResult::Status::Error);
+}
+
+}  // namespace
+}  // namespace sketchanim

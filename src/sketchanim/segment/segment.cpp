@@ -1,0 +1,787 @@
+// Sketch and video-frame segmentation (see segment.h).
+#include "sketchanim/segment/segment.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "sketchanim/vision/camera_motion.h"
+
+namespace sketchanim {
+
+namespace {
+
+int scaled(double fraction, double diagonal, int minimum) {
+  return std::max(minimum, static_cast<int>(std::lround(fraction * diagonal)));
+}
+
+cv::Mat disk(int radius) {
+  radius = std::max(0, radius);
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+}
+
+cv::Mat toBgr(const cv::Mat& img) {
+  if (img.channels() == 3) return img;
+  cv::Mat out;
+  if (img.channels() == 4)
+    cv::cvtColor(img, out, cv::COLOR_BGRA2BGR);
+  else
+    cv::cvtColor(img, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
+// Fills holes of bin (0/255): regions of 0 not connected to the image border.
+// A hole is left open when keep(holeMask, area) says so.
+template <class Keep>
+cv::Mat fillHoles(const cv::Mat& bin, Keep keep) {
+  cv::Mat padded;
+  cv::copyMakeBorder(bin, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::Mat background = padded == 0;
+  cv::Mat labels, stats, centroids;
+  int count = cv::connectedComponentsWithStats(background, labels, stats, centroids, 4, CV_32S);
+  int outside = labels.at<int>(0, 0);
+  cv::Mat out = padded.clone();
+  for (int l = 1; l < count; ++l) {
+    if (l == outside) continue;
+    cv::Rect box(stats.at<int>(l, cv::CC_STAT_LEFT), stats.at<int>(l, cv::CC_STAT_TOP),
+                 stats.at<int>(l, cv::CC_STAT_WIDTH), stats.at<int>(l, cv::CC_STAT_HEIGHT));
+    cv::Mat hole = labels(box) == l;
+    cv::Rect inner = box - cv::Point(1, 1);
+    if (keep(hole, inner, stats.at<int>(l, cv::CC_STAT_AREA))) continue;
+    out(box).setTo(255, hole);
+  }
+  return out(cv::Rect(1, 1, bin.cols, bin.rows)).clone();
+}
+
+// Per-channel median of the BGR pixels of img under mask (both the same size).
+cv::Vec3f medianColour(const cv::Mat& img, const cv::Mat& mask) {
+  std::array<std::vector<uchar>, 3> v;
+  for (int y = 0; y < img.rows; ++y) {
+    const cv::Vec3b* ir = img.ptr<cv::Vec3b>(y);
+    const uchar* mr = mask.ptr<uchar>(y);
+    for (int x = 0; x < img.cols; ++x)
+      if (mr[x])
+        for (int c = 0; c < 3; ++c) v[static_cast<size_t>(c)].push_back(ir[x][c]);
+  }
+  cv::Vec3f out(0, 0, 0);
+  for (int c = 0; c < 3; ++c) {
+    auto& ch = v[static_cast<size_t>(c)];
+    if (ch.empty()) continue;
+    std::nth_element(ch.begin(), ch.begin() + static_cast<long>(ch.size() / 2), ch.end());
+    out[c] = ch[ch.size() / 2];
+  }
+  return out;
+}
+
+cv::Mat fillAllHoles(const cv::Mat& bin) {
+  return fillHoles(bin, [](const cv::Mat&, const cv::Rect&, int) { return false; });
+}
+
+// The component rule: the largest component (or those touching `seeds`) plus
+// components of at least minFraction of its area within maxDistance px of
+// what is kept. Returns the kept mask.
+cv::Mat selectComponents(const cv::Mat& bin, double minFraction, double maxDistance,
+                         const cv::Mat& seeds = cv::Mat()) {
+  cv::Mat labels, stats, centroids;
+  int count = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
+  if (count <= 1) return cv::Mat::zeros(bin.size(), CV_8UC1);
+  std::vector<char> kept(static_cast<size_t>(count), 0);
+  int largest = 1;
+  for (int l = 2; l < count; ++l)
+    if (stats.at<int>(l, cv::CC_STAT_AREA) > stats.at<int>(largest, cv::CC_STAT_AREA)) largest = l;
+  int mainArea = 0;
+  if (!seeds.empty()) {
+    std::vector<int> hits(static_cast<size_t>(count), 0);
+    for (int y = 0; y < bin.rows; ++y) {
+      const int* lr = labels.ptr<int>(y);
+      const uchar* sr = seeds.ptr<uchar>(y);
+      for (int x = 0; x < bin.cols; ++x)
+        if (sr[x] && lr[x] > 0) ++hits[static_cast<size_t>(lr[x])];
+    }
+    for (int l = 1; l < count; ++l)
+      if (hits[static_cast<size_t>(l)] > 0) {
+        kept[static_cast<size_t>(l)] = 1;
+        mainArea = std::max(mainArea, stats.at<int>(l, cv::CC_STAT_AREA));
+      }
+  }
+  if (mainArea == 0) {
+    kept[static_cast<size_t>(largest)] = 1;
+    mainArea = stats.at<int>(largest, cv::CC_STAT_AREA);
+  }
+  auto keptMask = [&]() {
+    cv::Mat m = cv::Mat::zeros(bin.size(), CV_8UC1);
+    for (int y = 0; y < bin.rows; ++y) {
+      const int* lr = labels.ptr<int>(y);
+      uchar* mr = m.ptr<uchar>(y);
+      for (int x = 0; x < bin.cols; ++x)
+        if (lr[x] > 0 && kept[static_cast<size_t>(lr[x])]) mr[x] = 255;
+    }
+    return m;
+  };
+  const double minArea = minFraction * mainArea;
+  for (int round = 0; round < 4; ++round) {
+    cv::Mat dist;
+    cv::distanceTransform(keptMask() == 0, dist, cv::DIST_L2, cv::DIST_MASK_5);
+    std::vector<float> nearest(static_cast<size_t>(count), 1e30f);
+    for (int y = 0; y < bin.rows; ++y) {
+      const int* lr = labels.ptr<int>(y);
+      const float* dr = dist.ptr<float>(y);
+      for (int x = 0; x < bin.cols; ++x) {
+        int l = lr[x];
+        if (l > 0 && !kept[static_cast<size_t>(l)]) nearest[static_cast<size_t>(l)] = std::min(nearest[static_cast<size_t>(l)], dr[x]);
+      }
+    }
+    bool added = false;
+    for (int l = 1; l < count; ++l) {
+      if (kept[static_cast<size_t>(l)]) continue;
+      if (stats.at<int>(l, cv::CC_STAT_AREA) >= minArea && nearest[static_cast<size_t>(l)] <= maxDistance) {
+        kept[static_cast<size_t>(l)] = 1;
+        added = true;
+      }
+    }
+    if (!added) break;
+  }
+  return keptMask();
+}
+
+// Gaussian smoothing of a 0/255 mask's edge, re-thresholded at half.
+cv::Mat smoothEdge(const cv::Mat& bin, double sigma) {
+  if (sigma < 0.5) return bin.clone();
+  cv::Mat f;
+  cv::GaussianBlur(bin, f, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  return f >= 128;
+}
+
+bool touchesBorder(const cv::Mat& bin) {
+  if (bin.empty()) return false;
+  return cv::countNonZero(bin.row(0)) > 0 || cv::countNonZero(bin.row(bin.rows - 1)) > 0 ||
+         cv::countNonZero(bin.col(0)) > 0 || cv::countNonZero(bin.col(bin.cols - 1)) > 0;
+}
+
+void finish(SegmentResult& res) {
+  if (cv::countNonZero(res.mask) == 0) {
+    res.status = SegmentStatus::EmptyMask;
+    res.message = "mask is empty";
+    res.warnings.push_back("mask is empty");
+  } else if (touchesBorder(res.mask)) {
+    res.warnings.push_back("character touches the image border");
+  }
+}
+
+// Paper background per channel (CV_32FC3), estimated on a reduced copy.
+// closeScale > 0: a closing (max then min filter) with a disk of that fraction
+// of the diagonal, which removes strokes thinner than the disk but follows
+// shadows wider than it; closeScale <= 0: a max filter of maxScale, which
+// removes fills up to that size but overestimates the paper in shadows.
+cv::Mat estimatePaper(const cv::Mat& bgr, double scale, bool closing) {
+  const double longSide = std::max(bgr.cols, bgr.rows);
+  const double factor = std::min(1.0, 256.0 / longSide);
+  cv::Mat small;
+  cv::resize(bgr, small, cv::Size(), factor, factor, cv::INTER_AREA);
+  const double diag = std::hypot(small.cols, small.rows);
+  int r = scaled(scale, diag, 1);
+  cv::Mat bg;
+  if (closing)
+    cv::morphologyEx(small, bg, cv::MORPH_CLOSE, disk(r), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  else
+    cv::dilate(small, bg, disk(r), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  cv::GaussianBlur(bg, bg, cv::Size(0, 0), closing ? std::max(1.0, 0.5 * r) : r, 0, cv::BORDER_REPLICATE);
+  cv::Mat bgF;
+  bg.convertTo(bgF, CV_32F);
+  cv::resize(bgF, bgF, bgr.size(), 0, 0, cv::INTER_LINEAR);
+  return bgF;
+}
+
+// Colour of the nearest pixel where `from` is non-zero, for every pixel (CV_8UC3).
+cv::Mat nearestColour(const cv::Mat& bgr, const cv::Mat& from, cv::Mat* distance = nullptr) {
+  cv::Mat dist, labels;
+  cv::distanceTransform(from == 0, dist, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  if (distance) *distance = dist;
+  std::vector<cv::Vec3b> colourOf(static_cast<size_t>(cv::countNonZero(from)) + 2, cv::Vec3b(0, 0, 0));
+  for (int y = 0; y < bgr.rows; ++y) {
+    const uchar* fr = from.ptr<uchar>(y);
+    const int* lr = labels.ptr<int>(y);
+    for (int x = 0; x < bgr.cols; ++x)
+      if (fr[x]) {
+        size_t l = static_cast<size_t>(lr[x]);
+        if (l >= colourOf.size()) colourOf.resize(l + 1);
+        colourOf[l] = bgr.at<cv::Vec3b>(y, x);
+      }
+  }
+  cv::Mat out(bgr.size(), CV_8UC3);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const int* lr = labels.ptr<int>(y);
+    cv::Vec3b* orow = out.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      size_t l = static_cast<size_t>(lr[x]);
+      orow[x] = l < colourOf.size() ? colourOf[l] : cv::Vec3b(0, 0, 0);
+    }
+  }
+  return out;
+}
+
+// Edge refinement by matting: in a band of `band` px on both sides of the
+// mask's edge, an edge pixel mixes the character's colour F (its nearest
+// pixel well inside the mask) with the background's B (the model, or the
+// nearest pixel well outside): I = B + alpha (F - B). It is inside when
+// alpha >= minAlpha (1/2: the edge lands where an anti-aliased or
+// motion-blurred edge is half covered). Pixels that are no such mix (farther than mixTolerance
+// |F - B| from the line: a dark outline), where F and B differ by less than
+// minContrast (Euclidean, 0..255), or far from any inner pixel (thin
+// parts) keep their label.
+cv::Mat refineEdge(const cv::Mat& bgr, const cv::Mat& bin, const cv::Mat& model, int band, double minContrast,
+                   double mixTolerance, double minAlpha) {
+  cv::Mat inner, outer;
+  cv::erode(bin, inner, disk(band));
+  cv::dilate(bin, outer, disk(band));
+  outer = outer == 0;
+  if (cv::countNonZero(inner) == 0 || cv::countNonZero(outer) == 0) return bin;
+  cv::Mat innerDist;
+  cv::Mat F = nearestColour(bgr, inner, &innerDist);
+  cv::Mat B = model.empty() ? nearestColour(bgr, outer) : model;
+  cv::Mat out = bin.clone();
+  const double minC2 = minContrast * minContrast;
+  for (int y = 0; y < bgr.rows; ++y) {
+    const uchar* ir = inner.ptr<uchar>(y);
+    const uchar* orow = outer.ptr<uchar>(y);
+    const cv::Vec3b* pr = bgr.ptr<cv::Vec3b>(y);
+    const cv::Vec3b* fr = F.ptr<cv::Vec3b>(y);
+    const cv::Vec3b* br = B.ptr<cv::Vec3b>(y);
+    uchar* res = out.ptr<uchar>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      if (ir[x] || orow[x]) continue;
+      if (innerDist.at<float>(y, x) > 2 * band + 1) continue;  // a thin part: no colour of its own nearby
+      double ib = 0, fb = 0, dot = 0;
+      for (int c = 0; c < 3; ++c) {
+        double f = static_cast<double>(fr[x][c]) - br[x][c];
+        double i = static_cast<double>(pr[x][c]) - br[x][c];
+        fb += f * f;
+        ib += i * i;
+        dot += i * f;
+      }
+      if (fb < minC2) continue;
+      const double alpha = dot / fb;
+      const double residual2 = std::max(0.0, ib - alpha * alpha * fb);  // |I - B - alpha (F - B)|^2
+      if (residual2 > mixTolerance * mixTolerance * fb) continue;      // not a mix of F and B (an outline)
+      res[x] = alpha >= minAlpha ? 255 : 0;
+    }
+  }
+  return out;
+}
+
+SegmentResult segmentAlpha(const cv::Mat& bgra, const SketchSegmentOptions& opt) {
+  SegmentResult res;
+  res.method = "alpha";
+  std::vector<cv::Mat> ch;
+  cv::split(bgra, ch);
+  cv::Mat bin = ch[3] >= opt.alphaThreshold;
+  const double diag = std::hypot(bgra.cols, bgra.rows);
+  // Drop specks only; keep every sizeable part (the alpha is the artist's intent).
+  res.mask = selectComponents(bin, opt.partMinFraction, 0.25 * diag);
+  finish(res);
+  return res;
+}
+
+// Grows (or, negative, shrinks) a 0/255 mask by a disk of `by` px, rounded.
+void growMask(cv::Mat& bin, double by) {
+  const int grow = static_cast<int>(std::lround(by));
+  if (grow > 0) cv::dilate(bin, bin, disk(grow));
+  if (grow < 0) cv::erode(bin, bin, disk(-grow));
+}
+
+// The paper model (see SketchSegmentOptions) on a BGR image: its mask, or
+// with `soft` the mask smoothed (smoothScale) but not yet cut nor grown.
+cv::Mat paperMask(const cv::Mat& bgr, const SketchSegmentOptions& opt, bool soft = false) {
+  const double diag = std::hypot(bgr.cols, bgr.rows);
+  cv::Mat denoised;
+  cv::GaussianBlur(bgr, denoised, cv::Size(0, 0), std::max(0.8, 0.0012 * diag));
+  // Strokes: darker than the paper closed at stroke scale (follows shadows).
+  // Colour: more chroma than the paper's tint (a shadow has none).
+  cv::Mat paper = estimatePaper(denoised, opt.strokeScale, true);
+  // The paper's tint: the median chroma (paper covers most of a page).
+  float paperChroma = 0;
+  {
+    cv::Mat small;
+    cv::resize(denoised, small, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+    std::vector<float> c;
+    c.reserve(small.total());
+    for (int y = 0; y < small.rows; ++y)
+      for (int x = 0; x < small.cols; ++x) {
+        cv::Vec3b p = small.at<cv::Vec3b>(y, x);
+        c.push_back(static_cast<float>(std::max({p[0], p[1], p[2]}) - std::min({p[0], p[1], p[2]})));
+      }
+    if (!c.empty()) {
+      std::nth_element(c.begin(), c.begin() + static_cast<long>(c.size() / 2), c.end());
+      paperChroma = c[c.size() / 2];
+    }
+  }
+  cv::Mat img;
+  denoised.convertTo(img, CV_32F);
+
+  // Darkening relative to the paper, per channel, and chroma above the paper's.
+  cv::Mat ink(bgr.size(), CV_8UC1);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const cv::Vec3f* ir = img.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* pr = paper.ptr<cv::Vec3f>(y);
+    uchar* out = ink.ptr<uchar>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      float dark = 0;
+      for (int c = 0; c < 3; ++c) dark = std::max(dark, 1.0f - ir[x][c] / std::max(pr[x][c], 1.0f));
+      float chroma = std::max({ir[x][0], ir[x][1], ir[x][2]}) - std::min({ir[x][0], ir[x][1], ir[x][2]});
+      out[x] = (dark > opt.darkThreshold || chroma - paperChroma > opt.chromaThreshold) ? 255 : 0;
+    }
+  }
+  // Two closings: a wide one (closeScale) bridges gaps in outlines so that
+  // enclosed areas can be found, a narrow one (edgeCloseScale) makes the edge.
+  // The wide closing also fills every concavity narrower than its disk
+  // (between fingers, stems and leaves); only its pixels next to enclosed
+  // areas (the bridged gaps) are kept.
+  auto closeInk = [&](double scale) {
+    cv::Mat out;
+    int r = scaled(scale * 0.5, diag, 1);
+    cv::morphologyEx(ink, out, cv::MORPH_CLOSE, disk(r));  // neutral border: parts at the edge stay
+    // Isolated noise pixels must not bridge anything: open with a tiny disk.
+    cv::morphologyEx(out, out, cv::MORPH_OPEN, disk(1));
+    return out;
+  };
+  const int closeR = scaled(opt.closeScale * 0.5, diag, 1);
+  cv::Mat closed = selectComponents(closeInk(opt.closeScale), opt.partMinFraction, opt.partMaxDistance * diag);
+  cv::Mat tight = closeInk(std::min(opt.edgeCloseScale, opt.closeScale)) & closed;
+  const double area = cv::countNonZero(closed);
+  const cv::Mat filled = fillAllHoles(closed);
+  const int ringWidth = scaled(opt.holeRingScale, diag, 2);
+  cv::Mat withHoles = fillHoles(closed, [&](const cv::Mat& hole, const cv::Rect& box, int holeArea) {
+    if (holeArea <= opt.keepHoleFraction * area) return false;
+    // An uncoloured body's inside is enclosed by a thin outline: a ring around
+    // it soon reaches the paper outside. A real opening (between legs whose
+    // feet touch, under a bench's back) is enclosed by thick parts.
+    cv::Rect grown(box.x - ringWidth, box.y - ringWidth, box.width + 2 * ringWidth, box.height + 2 * ringWidth);
+    grown &= cv::Rect(0, 0, closed.cols, closed.rows);
+    cv::Mat holeFull = cv::Mat::zeros(grown.size(), CV_8UC1);
+    hole.copyTo(holeFull(box - grown.tl()));
+    cv::Mat ring;
+    cv::dilate(holeFull, ring, disk(ringWidth));
+    ring &= ~holeFull;
+    double ringArea = cv::countNonZero(ring);
+    double outside = cv::countNonZero(ring & (filled(grown) == 0));
+    if (outside >= opt.holeOutlineFraction * ringArea) return false;
+    // Enclosed by thick parts: an opening shows the paper, a light fill
+    // (a grey pot, a pale shirt, wider than the paper estimate's disk) does
+    // not. Compare the hole's median colour with the paper outside the
+    // drawing around it.
+    if (opt.holePaperDarkness <= 0) return true;
+    const int reach = std::max(ringWidth, scaled(opt.holePaperScale, diag, 4));
+    cv::Rect around(box.x - reach, box.y - reach, box.width + 2 * reach, box.height + 2 * reach);
+    around &= cv::Rect(0, 0, closed.cols, closed.rows);
+    const cv::Mat paperAround = filled(around) == 0;
+    if (cv::countNonZero(paperAround) < 16) return true;
+    const cv::Vec3f holeColour = medianColour(denoised(box), hole);
+    const cv::Vec3f paperColour = medianColour(denoised(around), paperAround);
+    float dark = 0;
+    for (int c = 0; c < 3; ++c) dark = std::max(dark, 1.0f - holeColour[c] / std::max(paperColour[c], 1.0f));
+    const auto chroma = [](const cv::Vec3f& v) { return std::max({v[0], v[1], v[2]}) - std::min({v[0], v[1], v[2]}); };
+    const bool fill = dark > opt.holePaperDarkness || chroma(holeColour) - chroma(paperColour) > opt.chromaThreshold;
+    return !fill;
+  });
+  cv::Mat holes = withHoles & ~closed;
+  cv::Mat nearHoles;
+  cv::dilate(holes, nearHoles, disk(closeR + 1));
+  cv::Mat bin = tight | holes | (closed & nearHoles);
+  const double sigma = opt.smoothScale * diag;
+  if (soft) {
+    // The smoothed mask before its cut at half, for a caller that scales it.
+    if (sigma >= 0.5) cv::GaussianBlur(bin, bin, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+    return bin;
+  }
+  bin = smoothEdge(bin, sigma);
+  growMask(bin, opt.growScale * diag);
+  return bin;
+}
+
+}  // namespace
+
+SegmentResult segmentSketch(const cv::Mat& image, bool hasAlpha, const SketchSegmentOptions& opt) {
+  SegmentResult res;
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 3 && image.channels() != 4 && image.channels() != 1)) {
+    res.status = SegmentStatus::BadInput;
+    res.message = "expected a non-empty 8-bit BGR or BGRA image";
+    return res;
+  }
+  if (hasAlpha && image.channels() == 4) return segmentAlpha(image, opt);
+
+  res.method = "paper";
+  const cv::Mat bgr = toBgr(image);
+  const int longSide = std::max(bgr.cols, bgr.rows);
+  if (opt.maxSide > 0 && longSide > opt.maxSide) {
+    // A large sketch: the model on a reduced copy (its sizes are fractions of
+    // the diagonal), the mask scaled back with its edge interpolated.
+    const double f = static_cast<double>(opt.maxSide) / longSide;
+    const cv::Size reduced(std::max(1, static_cast<int>(std::lround(bgr.cols * f))),
+                           std::max(1, static_cast<int>(std::lround(bgr.rows * f))));
+    cv::Mat small, up;
+    cv::resize(bgr, small, reduced, 0, 0, cv::INTER_AREA);
+    cv::resize(paperMask(small, opt, true), up, bgr.size(), 0, 0, cv::INTER_LINEAR);
+    res.mask = up >= 128;
+    growMask(res.mask, opt.growScale * std::hypot(bgr.cols, bgr.rows));
+  } else {
+    res.mask = paperMask(bgr, opt);
+  }
+  finish(res);
+  return res;
+}
+
+namespace {
+
+// GrabCut on the part of the image that is not sure background (plus a
+// margin, so the pairwise terms at its edge still see their sure-background
+// neighbours): with a background model most of a frame is fixed, and the cut
+// there cannot change. The colour models are then learnt from the pixels
+// around the character, which is where they matter.
+void cutInside(const cv::Mat& bgr, cv::Mat& gc, cv::Mat& bgdModel, cv::Mat& fgdModel, int iterations, int mode) {
+  // GrabCut seeds its colour models' k-means from the thread's cv::theRNG(),
+  // whose state depends on everything that ran before on the thread: a fixed
+  // state makes the cut depend on its inputs only (the quality benchmark's
+  // frame IoU of one case moved from 0.885 to 0.637 with the history).
+  struct FixedRng {
+    std::uint64_t saved = cv::theRNG().state;
+    FixedRng() { cv::theRNG().state = 0x5eed5eedULL; }
+    ~FixedRng() { cv::theRNG().state = saved; }
+  } fixedRng;
+  const int margin = 8;
+  cv::Rect roi = cv::boundingRect(gc != cv::GC_BGD);
+  roi = cv::Rect(roi.x - margin, roi.y - margin, roi.width + 2 * margin, roi.height + 2 * margin) &
+        cv::Rect(0, 0, bgr.cols, bgr.rows);
+  if (roi.area() >= 0.9 * bgr.total()) {
+    cv::grabCut(bgr, gc, cv::Rect(), bgdModel, fgdModel, iterations, mode);
+    return;
+  }
+  cv::Mat part = gc(roi).clone();
+  cv::grabCut(bgr(roi), part, cv::Rect(), bgdModel, fgdModel, iterations, mode);
+  part.copyTo(gc(roi));
+}
+
+}  // namespace
+
+SegmentResult segmentFrame(const cv::Mat& image, const Skeleton& skeleton,
+                           const std::vector<cv::Mat>& sampleFrames, const FrameSegmentOptions& opt) {
+  SegmentResult res;
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 3 && image.channels() != 4)) {
+    res.status = SegmentStatus::BadInput;
+    res.message = "expected a non-empty 8-bit BGR image";
+    return res;
+  }
+  cv::Mat full = toBgr(image);
+  for (int j = 0; j < skeleton.jointCount(); ++j) {
+    double x = skeleton.joints(j, 0), y = skeleton.joints(j, 1);
+    if (!(x >= 0 && y >= 0 && x <= full.cols && y <= full.rows))
+      throw std::invalid_argument("joint " + std::to_string(j) + " lies outside the image");
+  }
+  const double factor = std::min(1.0, static_cast<double>(opt.maxSide) / std::max(full.cols, full.rows));
+  cv::Mat bgr;
+  if (factor < 1)
+    cv::resize(full, bgr, cv::Size(), factor, factor, cv::INTER_AREA);
+  else
+    bgr = full;
+  const int W = bgr.cols, H = bgr.rows;
+  const double diag = std::hypot(W, H);
+  std::vector<cv::Point> joints;
+  for (int j = 0; j < skeleton.jointCount(); ++j)
+    joints.emplace_back(static_cast<int>(std::floor(skeleton.joints(j, 0) * factor)),
+                        static_cast<int>(std::floor(skeleton.joints(j, 1) * factor)));
+  cv::Rect skelBox = cv::boundingRect(joints);
+  const double skelDiag = std::max(8.0, std::hypot(skelBox.width, skelBox.height));
+  const int thick = std::max(3, static_cast<int>(std::lround(opt.boneThickness * skelDiag)));
+  cv::Mat bones = cv::Mat::zeros(H, W, CV_8UC1);
+  for (int b = 0; b < skeleton.boneCount(); ++b)
+    cv::line(bones, joints[static_cast<size_t>(skeleton.bones(b, 0))], joints[static_cast<size_t>(skeleton.bones(b, 1))],
+             cv::Scalar(255), thick, cv::LINE_8);
+  const int margin = static_cast<int>(std::lround(opt.boxMargin * skelDiag));
+  cv::Rect box(skelBox.x - margin, skelBox.y - margin, skelBox.width + 2 * margin, skelBox.height + 2 * margin);
+  box &= cv::Rect(0, 0, W, H);
+
+  cv::Mat gc(H, W, CV_8UC1, cv::Scalar(cv::GC_PR_BGD));
+  // Probable foreground: near the skeleton (the bones grown by fgMargin).
+  cv::Mat nearSkeleton;
+  cv::dilate(bones, nearSkeleton, disk(static_cast<int>(std::lround(opt.fgMargin * skelDiag))));
+  gc.setTo(cv::GC_PR_FGD, nearSkeleton);
+
+  // Colour distance of every pixel to a background model, when there is one.
+  cv::Mat diff;  // CV_32F, max channel |I - B|
+  auto maxAbsDiff = [&](const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat d;
+    cv::absdiff(a, b, d);
+    std::vector<cv::Mat> ch;
+    cv::split(d, ch);
+    cv::Mat m = cv::max(cv::max(ch[0], ch[1]), ch[2]);
+    cv::Mat f;
+    m.convertTo(f, CV_32F);
+    return f;
+  };
+  double threshold = 0;
+  cv::Mat background;  // CV_8UC3 background model at the working size, when there is one
+  // Flat background: the border's colours agree.
+  {
+    std::vector<cv::Vec3b> border;
+    for (int x = 0; x < W; ++x) border.push_back(bgr.at<cv::Vec3b>(0, x)), border.push_back(bgr.at<cv::Vec3b>(H - 1, x));
+    for (int y = 0; y < H; ++y) border.push_back(bgr.at<cv::Vec3b>(y, 0)), border.push_back(bgr.at<cv::Vec3b>(y, W - 1));
+    cv::Vec3b med;
+    for (int c = 0; c < 3; ++c) {
+      std::vector<uchar> v;
+      for (const auto& p : border) v.push_back(p[c]);
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+      med[c] = v[v.size() / 2];
+    }
+    std::vector<int> dev;
+    for (const auto& p : border)
+      dev.push_back(std::max({std::abs(p[0] - med[0]), std::abs(p[1] - med[1]), std::abs(p[2] - med[2])}));
+    std::nth_element(dev.begin(), dev.begin() + static_cast<long>(dev.size() * 3 / 4), dev.end());
+    if (dev[dev.size() * 3 / 4] <= opt.flatBorderTolerance) {
+      cv::Mat flat(H, W, CV_8UC3, cv::Scalar(med[0], med[1], med[2]));
+      cv::Mat d = maxAbsDiff(bgr, flat);
+      // A cluttered background can have a uniform border: the background is
+      // flat only when little differs from it apart from the regions that
+      // touch the skeleton (the character).
+      cv::Mat differs = d > opt.flatThreshold, labels;
+      const int count = cv::connectedComponents(differs, labels, 8, CV_32S);
+      std::vector<char> character(static_cast<size_t>(count), 0);
+      for (int y = 0; y < H; ++y) {
+        const uchar* br = bones.ptr<uchar>(y);
+        const int* lr = labels.ptr<int>(y);
+        for (int x = 0; x < W; ++x)
+          if (br[x]) character[static_cast<size_t>(lr[x])] = 1;
+      }
+      character[0] = 0;
+      int other = 0, characterArea = 0;
+      for (int y = 0; y < H; ++y) {
+        const int* lr = labels.ptr<int>(y);
+        for (int x = 0; x < W; ++x) {
+          if (lr[x] == 0) continue;
+          if (character[static_cast<size_t>(lr[x])])
+            ++characterArea;
+          else
+            ++other;
+        }
+      }
+      if (other <= opt.flatOutlierFraction * std::max(1, W * H - characterArea)) {
+        diff = d;
+        background = flat;
+        threshold = opt.flatThreshold;
+        res.method = "background";
+      }
+    }
+  }
+  // Still camera: the median of the sampled frames.
+  if (diff.empty() && sampleFrames.size() >= 3) {
+    std::vector<cv::Mat> frames;
+    for (const auto& f : sampleFrames) {
+      if (f.empty()) continue;
+      cv::Mat g = toBgr(f);
+      if (g.size() != full.size()) continue;
+      if (factor < 1) cv::resize(g, g, bgr.size(), 0, 0, cv::INTER_AREA);
+      frames.push_back(g);
+    }
+    if (frames.size() >= 3) {
+      // A moving camera: each frame is first brought onto this one by the
+      // background's motion (pixels it does not cover are left out).
+      std::vector<cv::Mat> valid(frames.size());
+      if (opt.alignSamples) {
+        // Corners outside the skeleton's box grown by alignMargin (the
+        // character's own corners that remain move differently and fall
+        // out in the fit).
+        const int am = static_cast<int>(std::lround(opt.alignMargin * skelDiag));
+        cv::Mat away = cv::Mat::ones(H, W, CV_8UC1) * 255;
+        away(cv::Rect(skelBox.x - am, skelBox.y - am, skelBox.width + 2 * am, skelBox.height + 2 * am) &
+             cv::Rect(0, 0, W, H))
+            .setTo(0);
+        CameraMotionOptions cam;
+        cam.minCorners = opt.alignMinCorners;
+        cam.minMotion = opt.alignMinMotion;
+        cv::Mat g0;
+        cv::cvtColor(bgr, g0, cv::COLOR_BGR2GRAY);
+        const std::vector<cv::Point2f> p0 = backgroundCorners(g0, away, cam);
+        for (size_t k = 0; k < frames.size(); ++k) {
+          cv::Mat g1;
+          cv::cvtColor(frames[k], g1, cv::COLOR_BGR2GRAY);
+          const CameraMotionResult m = estimateCameraMotion(g0, p0, g1, cam);
+          if (m.status != CameraMotionStatus::Moved) continue;
+          const cv::Mat A = similarityToCv(m.similarity);
+          cv::Mat warped, cover;
+          cv::warpAffine(frames[k], warped, A, bgr.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+          cv::warpAffine(cv::Mat(frames[k].size(), CV_8UC1, cv::Scalar(255)), cover, A, bgr.size(),
+                         cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, cv::Scalar(0));
+          frames[k] = warped;
+          valid[k] = cover;
+        }
+      }
+      cv::Mat median(H, W, CV_8UC3);
+      std::vector<uchar> v(frames.size());
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+          for (int c = 0; c < 3; ++c) {
+            size_t n = 0;
+            for (size_t k = 0; k < frames.size(); ++k)
+              if (valid[k].empty() || valid[k].at<uchar>(y, x)) v[n++] = frames[k].at<cv::Vec3b>(y, x)[c];
+            if (n == 0) v[n++] = bgr.at<cv::Vec3b>(y, x)[c];
+            std::nth_element(v.begin(), v.begin() + static_cast<long>(n / 2), v.begin() + static_cast<long>(n));
+            median.at<cv::Vec3b>(y, x)[c] = v[n / 2];
+          }
+      cv::Mat d = maxAbsDiff(bgr, median);
+      // Still camera when the image border agrees with the median.
+      cv::Mat borderMask = cv::Mat::ones(H, W, CV_8UC1) * 255;
+      int bw = std::max(2, W / 20);
+      borderMask(cv::Rect(bw, bw, std::max(1, W - 2 * bw), std::max(1, H - 2 * bw))).setTo(0);
+      cv::Mat stable = (d < opt.medianThreshold) & borderMask;
+      if (cv::countNonZero(stable) > 0.9 * cv::countNonZero(borderMask)) {
+        diff = d;
+        background = median;
+        threshold = opt.medianThreshold;
+        res.method = "median-background";
+      }
+    }
+  }
+  if (!diff.empty()) {
+    cv::Mat fg = diff > threshold;
+    cv::Mat bgSure = diff < threshold * 0.35;
+    gc.setTo(cv::GC_PR_BGD, ~fg);
+    gc.setTo(cv::GC_PR_FGD, fg);
+    cv::Mat outsideBox = cv::Mat::ones(H, W, CV_8UC1) * 255;
+    outsideBox(box).setTo(0);
+    gc.setTo(cv::GC_BGD, bgSure & outsideBox);
+  } else {
+    res.method = "grabcut";
+  }
+  const int bw = std::max(1, opt.borderWidth);
+  gc.rowRange(0, std::min(bw, H)).setTo(cv::GC_BGD);
+  gc.rowRange(std::max(0, H - bw), H).setTo(cv::GC_BGD);
+  gc.colRange(0, std::min(bw, W)).setTo(cv::GC_BGD);
+  gc.colRange(std::max(0, W - bw), W).setTo(cv::GC_BGD);
+  gc.setTo(cv::GC_FGD, bones);
+  // A bone drawn across the background (a straight bone along a curved
+  // tail, a careless stroke) is no proof of foreground there: where the
+  // background model matches, its pixels are only probable foreground.
+  if (!diff.empty()) gc.setTo(cv::GC_PR_FGD, bones & (diff < threshold * opt.boneBackgroundFraction));
+
+  cv::Mat bgdModel, fgdModel;
+  cv::setRNGSeed(12345);
+  const int iterations = diff.empty() ? opt.grabCutIterations : opt.grabCutIterationsWithModel;
+  cutInside(bgr, gc, bgdModel, fgdModel, std::max(1, iterations), cv::GC_INIT_WITH_MASK);
+  cv::Mat bin = (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD);
+
+  // Skeleton prior: every part of the character surrounds a bone. Each
+  // bone's radius is estimated from the first cut (twice the median distance
+  // of the pixels nearest to it); pixels farther than farFactor radii from
+  // every bone (and, with a background model, like the background) are sure
+  // background, and the cut is redone.
+  if (opt.farFactor > 0 && skeleton.boneCount() > 0) {
+    const int nb = skeleton.boneCount();
+    cv::Mat nearest(H, W, CV_32S), distance(H, W, CV_32F);
+    std::vector<Eigen::Vector2d> a(static_cast<size_t>(nb)), ab(static_cast<size_t>(nb));
+    for (int b = 0; b < nb; ++b) {
+      a[static_cast<size_t>(b)] = skeleton.joints.row(skeleton.bones(b, 0)).transpose() * factor;
+      ab[static_cast<size_t>(b)] = skeleton.joints.row(skeleton.bones(b, 1)).transpose() * factor - a[static_cast<size_t>(b)];
+    }
+    for (int y = 0; y < H; ++y) {
+      int* nr = nearest.ptr<int>(y);
+      float* dr = distance.ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        Eigen::Vector2d p(x + 0.5, y + 0.5);
+        double best = 1e30;
+        int bi = 0;
+        for (int b = 0; b < nb; ++b) {
+          const Eigen::Vector2d& A = a[static_cast<size_t>(b)];
+          const Eigen::Vector2d& D = ab[static_cast<size_t>(b)];
+          double len2 = D.squaredNorm();
+          double t = len2 > 0 ? std::clamp((p - A).dot(D) / len2, 0.0, 1.0) : 0.0;
+          double d2 = (p - A - t * D).squaredNorm();
+          if (d2 < best) best = d2, bi = b;
+        }
+        nr[x] = bi;
+        dr[x] = static_cast<float>(std::sqrt(best));
+      }
+    }
+    std::vector<std::vector<float>> perBone(static_cast<size_t>(nb));
+    for (int y = 0; y < H; ++y) {
+      const uchar* br = bin.ptr<uchar>(y);
+      const int* nr = nearest.ptr<int>(y);
+      const float* dr = distance.ptr<float>(y);
+      for (int x = 0; x < W; ++x)
+        if (br[x]) perBone[static_cast<size_t>(nr[x])].push_back(dr[x]);
+    }
+    std::vector<float> radius(static_cast<size_t>(nb));
+    for (int b = 0; b < nb; ++b) {
+      auto& v = perBone[static_cast<size_t>(b)];
+      float r = 0.5f * thick;
+      if (!v.empty()) {
+        std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+        r = std::max(r, 2.0f * v[v.size() / 2]);
+      }
+      radius[static_cast<size_t>(b)] = std::min(r, static_cast<float>(0.3 * skelDiag));
+    }
+    cv::Mat far(H, W, CV_8UC1);
+    for (int y = 0; y < H; ++y) {
+      const int* nr = nearest.ptr<int>(y);
+      const float* dr = distance.ptr<float>(y);
+      uchar* fr = far.ptr<uchar>(y);
+      for (int x = 0; x < W; ++x) {
+        bool isFar = dr[x] > opt.farFactor * radius[static_cast<size_t>(nr[x])] + 2;
+        if (isFar && !diff.empty()) isFar = diff.at<float>(y, x) < threshold;
+        fr[x] = isFar ? 255 : 0;
+      }
+    }
+    far &= ~bones;
+    if (cv::countNonZero(far & bin) > 0) {
+      gc.setTo(cv::GC_BGD, far);
+      // Resume from the first cut's colour models (no k-means start): one
+      // more iteration is enough once the far pixels are fixed.
+      cutInside(bgr, gc, bgdModel, fgdModel, 1, cv::GC_EVAL);
+      bin = (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD);
+    }
+  }
+
+  if (!diff.empty() && opt.rimThreshold > 0) {
+    // Anti-aliased edge pixels (part character, part background) belong to it.
+    cv::Mat rim;
+    cv::dilate(bin, rim, disk(1));
+    bin |= rim & (diff > opt.rimThreshold);
+  }
+  bin = selectComponents(bin, opt.partMinFraction, opt.partMaxDistance * diag, bones);
+  // Holes: small ones are filled; a larger one stays open when it has the
+  // background's colour (the gap between legs), or always without a model.
+  const double area = cv::countNonZero(bin);
+  bin = fillHoles(bin, [&](const cv::Mat& hole, const cv::Rect& box, int holeArea) {
+    if (holeArea <= opt.keepHoleFraction * area) return false;
+    if (diff.empty()) return holeArea > opt.keepHoleFractionNoModel * area;
+    cv::Mat d = diff(box);
+    int backgroundLike = cv::countNonZero((d < threshold) & hole);
+    return backgroundLike > 0.5 * holeArea;
+  });
+  bin = smoothEdge(bin, opt.smoothScale * diag);
+  if (factor < 1) {
+    cv::Mat up;
+    cv::resize(bin, up, full.size(), 0, 0, cv::INTER_LINEAR);
+    bin = up >= 128;
+  }
+  if (opt.edgeBand > 0) {
+    cv::Mat bgFull;
+    if (!background.empty()) {
+      if (factor < 1)
+        cv::resize(background, bgFull, full.size(), 0, 0, cv::INTER_LINEAR);
+      else
+        bgFull = background;
+    }
+    const int band = std::max(1, static_cast<int>(std::lround(opt.edgeBand)));
+    // Each pass moves the edge by up to `band` px and takes F from farther
+    // inside a mask that was too wide (a wide blur).
+    for (int pass = 0; pass < std::max(1, opt.edgePasses); ++pass)
+      bin = refineEdge(full, bin, bgFull, band, opt.edgeContrast, opt.edgeMixTolerance, opt.edgeAlpha);
+    bin = smoothEdge(bin, 0.8);
+  }
+  res.mask = bin;
+  finish(res);
+  return res;
+}
+
+}  // namespace sketchanim
