@@ -5,7 +5,7 @@
 //   build/sketchanim_quality [--seeds 10] [--kinds biped,quadruped,inanimate]
 //                            [--max-frames 48] [--json quality.json] [--real ../shared/data]
 //                            [--first-seed 1] [--only-map [--map-pictures DIR] [--map-verbose]] [--only-track [--tracker fast|best] [--per-joint]
-//                             [--no-cover-visibility] [--no-redetect] [--reassign]] [--camera none|pan|panzoom]
+//                             [--no-cover-visibility] [--no-redetect]] [--camera none|pan|panzoom]
 //
 // --only-track scores the tracking stage alone (about 4x faster), with a
 // line per case on stderr (and per joint with --per-joint). --real also runs
@@ -40,6 +40,7 @@
 #include "sketchanim/segment/segment.h"
 #include "sketchanim/eval/synth.h"
 #include "sketchanim/tracking/track.h"
+#include "sketchanim/tracking/track_loop.h"
 #include "sketchanim/io/video_io.h"
 #include "sketchanim/io/json_files.h"
 
@@ -134,7 +135,7 @@ struct TrackDiag {
 };
 
 CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs::path& tmp, bool onlyTrack,
-                    TrackerMode mode, bool perJoint, const TrackOptions& trackBase, const TrackDiag& diag = {},
+                    bool perJoint, const TrackOptions& trackOpt, const TrackDiag& diag = {},
                     SynthCamera camera = SynthCamera::None) {
   CaseScore cs;
   cs.kind = synthKindName(kind);
@@ -185,10 +186,12 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
     }
   }
   if (onlyTrack) {
-    TrackOptions to = trackBase;
-    to.mode = mode;
+    // --dump keeps every step's diagnostics (the camera, the live points).
+    std::vector<TrackStep> steps;
+    OnTrackStep keep;
+    if (!diag.dumpDir.empty()) keep = [&steps](int, const TrackStep& s) { steps.push_back(s); };
     t0 = Clock::now();
-    Tracks tr = trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps, to);
+    Tracks tr = trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps, trackOpt, keep);
     a.add("track_ms_per_frame", msSince(t0) / c.frames);
     TapVidMetrics tv = tapVidMetrics(c.tracks, tr);
     a.add("track_delta_avg", tv.positionAccuracy);
@@ -225,10 +228,9 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
         // cam_err: the farthest the estimated camera puts an image corner
         // from where the true one does (px at 256 px scale).
         st << "frame,live,agreeing,redetected,cam_status,cam_err\n";
-        SkeletonTracker tk(c.videoSkeleton, frames[0], c.frameMask, to);
         const double k = 256.0 / std::max(c.width, c.height);
         for (int f = 1; f < c.frames; ++f) {
-          TrackStep s = tk.step(frames[f]);
+          const TrackStep& s = steps[f - 1];
           double camErr = 0;
           for (Eigen::Vector2d q : {Eigen::Vector2d(0, 0), Eigen::Vector2d(c.width, 0), Eigen::Vector2d(0, c.height),
                                     Eigen::Vector2d(c.width, c.height)}) {
@@ -695,9 +697,9 @@ int main(int argc, char** argv) {
   app.add_flag("--only-map", onlyMap, "Score the mapping stage only (seconds; per-case lines on stderr, per-joint table; --real: mapping only)");
   app.add_flag("--only-track", onlyTrack, "Score the tracking stage only (faster; per-case lines on stderr)");
   app.add_flag("--per-joint", perJoint, "With --only-track: per-joint visibility and distance errors on stderr");
-  TrackOptions trackBase;
-  bool noCover = false, noRedetect = false, reassign = false;
-  app.add_flag("--reassign", reassign, "With --only-track: re-assign dropped points to other bones (TrackOptions::reassign)");
+  // Diagnostic switches of the tracker (--only-track), applied to the preset.
+  TrackOptions::Visibility visibility = TrackOptions::best().visibility;
+  bool noCover = false, noRedetect = false;
   app.add_flag("--no-cover-visibility", noCover, "With --only-track: visibility by the live fraction only");
   app.add_flag("--no-redetect", noRedetect, "With --only-track: no whole-skeleton re-detection");
   app.add_option("--tracker", tracker, "Tracker preset for --only-track: fast or best");
@@ -707,33 +709,38 @@ int main(int argc, char** argv) {
   bool noBoneSearch = false;
   app.add_flag("--no-bone-search", noBoneSearch, "With --only-track: no articulated bone search");
   bool noShiftVerify = false;
-  app.add_flag("--no-shift-verify", noShiftVerify, "With --only-track: TrackOptions::coarseShiftVerify off");
+  app.add_flag("--no-shift-verify", noShiftVerify, "With --only-track: TrackOptions::Search::coarseShiftVerify off");
   std::string camera = "none";
   app.add_option("--camera", camera,
                  "Every case re-shot by a moving camera: none, pan, panzoom (SynthOptions::camera; frame "
                  "segmentation, tracking and animation are all scored under it)");
   bool noCameraMotion = false;
-  app.add_flag("--no-camera-motion", noCameraMotion, "With --only-track: TrackOptions::cameraMotion off (no camera compensation)");
+  app.add_flag("--no-camera-motion", noCameraMotion, "With --only-track: TrackOptions::Camera::enabled off (no camera compensation)");
   bool noRegion = false, anySibling = false, noLostLook = false;
-  app.add_option("--region-whole-bone", trackBase.regionWholeBoneRatio, "With --only-track: TrackOptions::regionWholeBoneRatio (0: off)");
-  app.add_option("--region-max-reach", trackBase.regionMaxReach, "With --only-track: TrackOptions::regionMaxReach (0: off)");
-  app.add_flag("--no-lost-appearance", noLostLook, "With --only-track: TrackOptions::lostAppearanceCheck off");
-  app.add_option("--lost-agree-grey", trackBase.lostAgreeGrey, "With --only-track: TrackOptions::lostAgreeGrey");
-  app.add_option("--lost-agree-fraction", trackBase.lostAgreeFraction, "With --only-track: TrackOptions::lostAgreeFraction");
+  app.add_option("--region-whole-bone", visibility.regionWholeBoneRatio, "With --only-track: TrackOptions::Visibility::regionWholeBoneRatio (0: off)");
+  app.add_option("--region-max-reach", visibility.regionMaxReach, "With --only-track: TrackOptions::Visibility::regionMaxReach (0: off)");
+  app.add_flag("--no-lost-appearance", noLostLook, "With --only-track: TrackOptions::Visibility::lostAppearanceCheck off");
+  app.add_option("--lost-agree-grey", visibility.lostAgreeGrey, "With --only-track: TrackOptions::Visibility::lostAgreeGrey");
+  app.add_option("--lost-agree-fraction", visibility.lostAgreeFraction, "With --only-track: TrackOptions::Visibility::lostAgreeFraction");
   app.add_flag("--any-sibling-region", anySibling,
-               "With --only-track: TrackOptions::regionSiblingLongestOnly off (every sibling region keeps the short bones)");
+               "With --only-track: TrackOptions::Visibility::regionSiblingLongestOnly off (every sibling region keeps the short bones)");
   app.add_flag("--no-region-visibility", noRegion,
-               "With --only-track: TrackOptions::visibilityByRegion off (each point shows its nearest bone)");
+               "With --only-track: TrackOptions::Visibility::byRegion off (each point shows its nearest bone)");
   CLI11_PARSE(app, argc, argv);
-  trackBase.visibilityByCover = !noCover;
-  trackBase.redetect = !noRedetect;
-  trackBase.reassign = reassign;
-  trackBase.boneSearch = !noBoneSearch;
-  trackBase.coarseShiftVerify = !noShiftVerify;
-  trackBase.visibilityByRegion = !noRegion;
-  trackBase.regionSiblingLongestOnly = !anySibling;
-  trackBase.lostAppearanceCheck = !noLostLook;
-  trackBase.cameraMotion = !noCameraMotion;
+  TrackOptions trackOpt = TrackOptions::preset(trackerModeFromString(tracker));
+  trackOpt.visibility = visibility;
+  trackOpt.visibility.byCover = !noCover;
+  trackOpt.visibility.byRegion = !noRegion;
+  trackOpt.visibility.regionSiblingLongestOnly = !anySibling;
+  trackOpt.visibility.lostAppearanceCheck = !noLostLook;
+  if (noRedetect) trackOpt.redetect.enabled = false;
+  trackOpt.search.boneSearch = !noBoneSearch;
+  trackOpt.search.coarseShiftVerify = !noShiftVerify;
+  trackOpt.camera.enabled = !noCameraMotion;
+  if (std::string problem = trackOpt.check(); !problem.empty()) {
+    std::fprintf(stderr, "tracker options: %s\n", problem.c_str());
+    return 2;
+  }
 
   fs::path tmp = fs::temp_directory_path() / ("sketchanim_quality_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
@@ -777,8 +784,8 @@ int main(int argc, char** argv) {
   std::map<std::string, Accum> perKind, perDifficulty;
   for (SynthKind kind : kindList) {
     for (int s = firstSeed; s < firstSeed + seeds; ++s) {
-      CaseScore cs = scoreCase(kind, static_cast<std::uint64_t>(s), maxFrames, tmp, onlyTrack,
-                               trackerModeFromString(tracker), perJoint, trackBase, diag, parseSynthCamera(camera));
+      CaseScore cs = scoreCase(kind, static_cast<std::uint64_t>(s), maxFrames, tmp, onlyTrack, perJoint, trackOpt, diag,
+                               parseSynthCamera(camera));
       std::fprintf(stderr, "%s seed %d: %s (%.0f s)\n", cs.kind.c_str(), s, cs.error.empty() ? "ok" : cs.error.c_str(),
                    msSince(start) / 1000);
       json cj = {{"kind", cs.kind}, {"seed", s}};

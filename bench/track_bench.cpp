@@ -55,10 +55,9 @@ const Clip& clip(int side, SynthCamera camera = SynthCamera::None) {
 
 void trackStep(benchmark::State& state, bool without, SynthCamera camera = SynthCamera::None) {
   const Clip& c = clip(static_cast<int>(state.range(1)), camera);
-  TrackOptions o;
-  o.mode = state.range(0) == 0 ? TrackerMode::Fast : TrackerMode::Best;
+  TrackOptions o = state.range(0) == 0 ? TrackOptions::fast() : TrackOptions::best();
   // without: no cover visibility and no re-detection (before/after pairs).
-  if (without) o.visibilityByCover = o.redetect = false;
+  if (without) o.visibility.byCover = o.redetect.enabled = false;
   const int threads = cv::getNumThreads();
   cv::setNumThreads(static_cast<int>(state.range(2)));
   std::unique_ptr<SkeletonTracker> tracker;
@@ -88,8 +87,7 @@ BENCHMARK(BM_TrackStep)
 
 void BM_TrackSetup(benchmark::State& state) {
   const Clip& c = clip(512);
-  TrackOptions o;
-  o.mode = state.range(0) == 0 ? TrackerMode::Fast : TrackerMode::Best;
+  TrackOptions o = state.range(0) == 0 ? TrackOptions::fast() : TrackOptions::best();
   for (auto _ : state) {
     SkeletonTracker tracker(c.skel, c.frames[0], c.mask, o);
     benchmark::DoNotOptimize(&tracker);

@@ -64,10 +64,12 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   if (!a.videoMask.empty()) in.videoMask = loadMask(a.videoMask, video.width(), video.height());
 
   PipelineOptions opt;
-  opt.track.mode = trackerModeFromString(a.tracker);
+  opt.track = TrackOptions::preset(trackerModeFromString(a.tracker));
+  const bool fast = opt.track.mode == TrackerMode::Fast;
   // The fast preset also segments frame 0 at a lower working size (half
-  // GrabCut's time; the same mean IoU on the synthetic frames, see segment.h).
-  if (opt.track.mode == TrackerMode::Fast) opt.frameSegment.maxSide = 256;
+  // GrabCut's time; the same mean IoU on the synthetic frames, see segment.h)
+  // and encodes faster.
+  if (fast) opt.frameSegment.maxSide = 256;
   opt.motion.scaleBones = a.scaleBones == "on";
   opt.size = a.size;
   opt.fps = a.fps;
@@ -79,7 +81,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   files.debugDir = a.debug;
   files.videoPath = a.video;
   files.videoWarningShown = video.warning();
-  files.fastEncode = opt.track.mode == TrackerMode::Fast;
+  files.fastEncode = fast;
   if (!a.background.empty()) {
     files.backgroundGiven = true;
     cv::Scalar c;

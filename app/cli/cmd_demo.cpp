@@ -78,7 +78,7 @@ int runDemo(const DemoArgs& a, Context& ctx) {
   in.videoSkeleton = c.videoSkeleton;
   ReaderSource video(p("video.mp4"));
   PipelineOptions opt;
-  opt.track.mode = trackerModeFromString(a.tracker);
+  opt.track = TrackOptions::preset(trackerModeFromString(a.tracker));
   opt.size = 480;
   AnimateFiles files;
   files.outs = {p("demo.mp4"), p("demo.gif")};

@@ -11,7 +11,7 @@
 #include "sketchanim/io/fs_util.h"
 #include "sketchanim/io/image_io.h"
 #include "sketchanim/core/skeleton.h"
-#include "sketchanim/tracking/track.h"
+#include "sketchanim/tracking/track_loop.h"
 #include "sketchanim/core/tracks.h"
 #include "sketchanim/io/video_io.h"
 #include "sketchanim/io/json_files.h"
@@ -28,8 +28,7 @@ int runTrack(const TrackArgs& a, Context& ctx) {
   if (!a.mask.empty()) inputs.push_back(a.mask);
   checkOutputPath(a.out, inputs);
   if (!a.debug.empty()) makeDebugFolder(a.debug);
-  TrackOptions options;
-  options.mode = trackerModeFromString(a.tracker);
+  const TrackOptions options = TrackOptions::preset(trackerModeFromString(a.tracker));
 
   Skeleton skel = readSkeleton(a.skeleton);
   for (const auto& w : skeletonWarnings(skel)) ctx.warn(a.skeleton + ": " + w);
@@ -43,29 +42,23 @@ int runTrack(const TrackArgs& a, Context& ctx) {
   if (info.frameCount == 1)
     throw inputError(a.video, "has only 1 frame; there is no motion to track (need at least 2 frames)");
   if (!info.warning.empty()) ctx.warn(a.video + ": " + info.warning);
-  cv::Mat frame;
-  if (!reader.read(frame)) throw inputError(a.video, "has no frames");
-  SkeletonTracker tracker(skel, frame, mask, options);
-
-  Tracks tracks;
-  tracks.width = info.width;
-  tracks.height = info.height;
-  tracks.fps = info.fps > 0 ? info.fps : 24.0;
-  tracks.joints = skel.names;
-  TrackStep st = tracker.first();
-  tracks.positions.push_back(st.positions);
-  tracks.visible.push_back(st.visible);
+  cv::Mat frame0;
+  if (!reader.read(frame0)) throw inputError(a.video, "has no frames");
+  int index = 0;
+  auto nextFrame = [&](cv::Mat& frame) {
+    if (!reader.read(frame)) return false;
+    ++index;
+    if (frame.cols != info.width || frame.rows != info.height)
+      throw inputError(a.video, "frame " + std::to_string(index) + " changes the frame size");
+    return true;
+  };
   const int total = std::max(1, info.frameCount);
   int hiddenFrames = 0;
-  while (reader.read(frame)) {
-    if (frame.cols != info.width || frame.rows != info.height)
-      throw inputError(a.video, "frame " + std::to_string(tracks.frameCount()) + " changes the frame size");
-    st = tracker.step(frame);
-    tracks.positions.push_back(st.positions);
-    tracks.visible.push_back(st.visible);
+  auto onStep = [&](int f, const TrackStep& st) {
     for (bool v : st.visible) hiddenFrames += v ? 0 : 1;
-    ctx.progress("track", double(tracks.frameCount()) / total);
-  }
+    ctx.progress("track", double(f + 1) / total);
+  };
+  const Tracks tracks = trackVideo(skel, frame0, mask, info.fps > 0 ? info.fps : 24.0, nextFrame, options, onStep);
   ctx.progress("track", 1.0);
   ctx.endProgress();
   writeTracks(a.out, tracks);

@@ -22,6 +22,7 @@
 #include "sketchanim/rig/mesh_quality.h"
 #include "sketchanim/render/render.h"
 #include "sketchanim/segment/segment.h"
+#include "sketchanim/tracking/track_loop.h"
 
 namespace sketchanim {
 
@@ -300,25 +301,21 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
   // 6. Tracking, streamed frame by frame.
   {
     StageTimer t(r.timings, "track");
-    SkeletonTracker tracker(input.videoSkeleton, frame0, r.frameMask, options.track);
-    r.tracks.width = frame0.cols;
-    r.tracks.height = frame0.rows;
-    r.tracks.fps = video.fps() > 0 ? video.fps() : 24.0;
-    r.tracks.joints = input.videoSkeleton.names;
-    TrackStep first = tracker.first();
-    r.tracks.positions.push_back(first.positions);
-    r.tracks.visible.push_back(first.visible);
-    int expected = std::max(1, video.frameCount());
-    cv::Mat frame;
-    while (video.read(frame)) {
+    int index = 0;
+    auto nextFrame = [&](cv::Mat& frame) {
+      if (!video.read(frame)) return false;
+      ++index;
       if (frame.size() != frame0.size())
-        throw PipelineInputError(Src::Video, "frame " + std::to_string(r.tracks.frameCount()) + " has another size than frame 0");
-      TrackStep s = tracker.step(frame);
-      requireFinite(s.positions.allFinite(), "the tracks of frame " + std::to_string(r.tracks.frameCount()));
-      r.tracks.positions.push_back(s.positions);
-      r.tracks.visible.push_back(s.visible);
-      progress("track", std::min(1.0, r.tracks.frameCount() / static_cast<double>(expected)));
-    }
+        throw PipelineInputError(Src::Video, "frame " + std::to_string(index) + " has another size than frame 0");
+      return true;
+    };
+    const int expected = std::max(1, video.frameCount());
+    auto onStep = [&](int f, const TrackStep& s) {
+      requireFinite(s.positions.allFinite(), "the tracks of frame " + std::to_string(f));
+      progress("track", std::min(1.0, (f + 1) / static_cast<double>(expected)));
+    };
+    r.tracks = trackVideo(input.videoSkeleton, frame0, r.frameMask, video.fps() > 0 ? video.fps() : 24.0, nextFrame,
+                          options.track, onStep);
     progress("track", 1);
   }
   const int videoFrames = r.tracks.frameCount();

@@ -18,6 +18,8 @@
 #include "sketchanim/eval/synth.h"
 #include "sketchanim/core/tracks.h"
 #include "sketchanim/io/json_files.h"
+#include "sketchanim/tracking/smooth_tracks.h"
+#include "sketchanim/tracking/track_loop.h"
 #include "test_util.h"
 
 namespace sketchanim {
@@ -127,8 +129,7 @@ TEST_P(TrackModes, StillVideoStaysStillAndVisible) {
   Character c = makeCharacter();
   cv::Mat f0 = composite(c.bg, {c.body, c.arm}, {rigid(0, {}, {}), rigid(0, {}, {})});
   std::vector<cv::Mat> frames(8, f0);
-  TrackOptions o;
-  o.mode = GetParam();
+  TrackOptions o = TrackOptions::preset(GetParam());
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
   ASSERT_EQ(t.frameCount(), 8);
   for (int f = 0; f < 8; ++f)
@@ -151,8 +152,7 @@ TEST_P(TrackModes, ConstantVelocityTranslation) {
     p.col(1).array() += v.y * f;
     truth.push_back(p);
   }
-  TrackOptions o;
-  o.mode = GetParam();
+  TrackOptions o = TrackOptions::preset(GetParam());
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
   for (int j = 0; j < 3; ++j) EXPECT_LT(maxError(t, truth, j), 1.0) << "joint " << j;
   for (int f = 0; f < t.frameCount(); ++f)
@@ -184,8 +184,7 @@ TEST_P(TrackModes, RotatingLimb) {
   std::vector<double> angles;
   for (int f = 0; f < 25; ++f) angles.push_back(-50.0 * M_PI / 180.0 * f / 24.0);  // negative: hand goes up
   auto [frames, truth] = turningArm(c, angles);
-  TrackOptions o;
-  o.mode = GetParam();
+  TrackOptions o = TrackOptions::preset(GetParam());
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
   EXPECT_LT(maxError(t, truth, 0), 1.5);
   EXPECT_LT(maxError(t, truth, 1), 2.5);
@@ -209,8 +208,7 @@ TEST_P(TrackModes, OccluderHidesAndReacquires) {
   std::vector<cv::Mat> frames;
   cv::Mat still = rigid(0, {}, {});
   for (double s : shift) frames.push_back(composite(c.bg, {c.body, c.arm, occ}, {still, still, rigid(0, {}, {s, 0})}));
-  TrackOptions o;
-  o.mode = GetParam();
+  TrackOptions o = TrackOptions::preset(GetParam());
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
   // Covered: the block spans x 92..128, the hand is at x 110.
   for (int f = 17; f < 24; ++f) EXPECT_FALSE(t.visible[f][2]) << "frame " << f;
@@ -232,8 +230,7 @@ TEST_P(TrackModes, FrameZeroIsInputAndDeterministic) {
     cv::Mat m = rigid(0.01 * f, {60, 80}, {double(f), -0.5 * f});
     frames.push_back(composite(c.bg, {c.body, c.arm}, {m, m}));
   }
-  TrackOptions o;
-  o.mode = GetParam();
+  TrackOptions o = TrackOptions::preset(GetParam());
   Tracks a = trackFrames(s, frames, c.mask0, 10, o);
   Tracks b = trackFrames(s, frames, c.mask0, 10, o);
   EXPECT_TRUE(a.positions[0] == s.joints);
@@ -254,8 +251,7 @@ TEST_P(TrackModes, LimbTurningFasterThanTheFlow) {
   std::vector<double> angles;
   for (int f = 0; f < 8; ++f) angles.push_back(-25.0 * M_PI / 180.0 * std::min(f, 4));
   auto [frames, truth] = turningArm(c, angles);
-  TrackOptions o;
-  o.mode = GetParam();
+  TrackOptions o = TrackOptions::preset(GetParam());
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
   EXPECT_LT(maxError(t, truth, 0), 1.5);
   EXPECT_LT(maxError(t, truth, 2), 4.0);
@@ -296,8 +292,7 @@ TEST(TrackBest, JumpFasterThanTheFlow) {
     p.col(1).array() += dy;
     truth.push_back(p);
   }
-  TrackOptions o;
-  o.mode = TrackerMode::Best;
+  TrackOptions o = TrackOptions::best();
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
   for (int j = 0; j < 3; ++j) EXPECT_LT(maxError(t, truth, j), 2.0) << "joint " << j;
 }
@@ -318,16 +313,15 @@ TEST_P(TrackModes, LostAfterATeleportAndReDetected) {
     for (int j = 0; j < 3; ++j) p.row(j) = apply(m, c.skel.joints.row(j).transpose()).transpose();
     truth.push_back(p);
   }
-  TrackOptions o;
-  o.mode = GetParam();
-  o.redetectInFast = true;  // off by default in Fast (cost); the mechanism is the same
+  TrackOptions o = TrackOptions::preset(GetParam());
+  o.redetect.enabled = true;  // off in the fast preset (cost); the mechanism is the same
   Tracks t = trackFrames(c.skel, frames, c.mask0, 10, o);
   for (int f = 5; f < 10; ++f)
     for (int j = 0; j < 3; ++j) {
       EXPECT_LT((t.positions[f].row(j) - truth[f].row(j)).norm(), 3.0) << "frame " << f << " joint " << j;
       EXPECT_TRUE(t.visible[f][j]) << "frame " << f << " joint " << j;
     }
-  o.redetect = false;
+  o.redetect.enabled = false;
   Tracks lost = trackFrames(c.skel, frames, c.mask0, 10, o);
   EXPECT_GT((lost.positions[9].row(0) - truth[9].row(0)).norm(), 20.0);
 }
@@ -377,8 +371,7 @@ TEST_P(TrackModes, MovingCameraIsMeasuredAndFollowed) {
   Character c = makeCharacter();
   const int F = 16;
   CameraClip clip = handHeld(c, F);
-  TrackOptions o;
-  o.mode = GetParam();
+  TrackOptions o = TrackOptions::preset(GetParam());
   Tracks t = trackFrames(c.skel, clip.frames, c.mask0, 10, o);
   for (int j = 0; j < 3; ++j) EXPECT_LT(maxError(t, clip.truth, j), 2.0) << "joint " << j;
   // The camera itself: the streaming tracker reports it (frame 0 -> frame f).
@@ -392,7 +385,7 @@ TEST_P(TrackModes, MovingCameraIsMeasuredAndFollowed) {
     }
   }
   // Off: the identity.
-  o.cameraMotion = false;
+  o.camera.enabled = false;
   SkeletonTracker still(c.skel, clip.frames[0], c.mask0, o);
   EXPECT_TRUE(still.step(clip.frames[5]).camera == identitySimilarity());
 }
@@ -412,7 +405,7 @@ TEST(TrackCamera, SyntheticJumpUnderPanZoom) {
   std::vector<cv::Mat> frames = renderSynthFramesBgr(c);
   TrackOptions o;
   TapVidMetrics on = tapVidMetrics(c.tracks, trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps, o));
-  o.cameraMotion = false;
+  o.camera.enabled = false;
   TapVidMetrics off = tapVidMetrics(c.tracks, trackFrames(c.videoSkeleton, frames, c.frameMask, c.fps, o));
   std::printf("<delta>avg %.3f with camera compensation, %.3f without\n", on.positionAccuracy, off.positionAccuracy);
   EXPECT_GT(on.positionAccuracy, 0.45);
@@ -451,8 +444,7 @@ TEST(TrackVisibility, CoveredByAnotherPartOfTheCharacter) {
   for (double d : deg)
     frames.push_back(composite(c.bg, {c.body, c.arm, arm2}, {still, still, rigid(d * M_PI / 180, {60, 50.0 + dy}, {})}));
   for (TrackerMode mode : {TrackerMode::Best, TrackerMode::Fast}) {
-    TrackOptions o;
-    o.mode = mode;
+    TrackOptions o = TrackOptions::preset(mode);
     Tracks t = trackFrames(s, frames, c.mask0, 10, o);
     for (int f = 8; f <= 11; ++f) EXPECT_FALSE(t.visible[f][2]) << trackerModeName(mode) << " frame " << f;
     for (int f = 0; f < 20; ++f) {
@@ -500,8 +492,7 @@ OverdrawScene bodyWithPartDrawnOver(cv::Point centre, cv::Size axes, cv::Scalar 
 void expectOnlyJointHidden(const Skeleton& s, const OverdrawScene& sc, int hidden,
                            const std::function<void(TrackOptions&)>& off) {
   for (TrackerMode mode : {TrackerMode::Best, TrackerMode::Fast}) {
-    TrackOptions o;
-    o.mode = mode;
+    TrackOptions o = TrackOptions::preset(mode);
     Tracks t = trackFrames(s, sc.frames, sc.mask0, 10, o);
     for (int f = 1; f < 10; ++f)
       for (int j = 0; j < s.jointCount(); ++j)
@@ -525,7 +516,7 @@ TEST(TrackVisibility, LimbDrawnOverItsParentHidesTheParentsJoint) {
                                                  cv::Scalar(60, 110, 200));
   Skeleton s = makeSkeleton({{withers.x, withers.y}, {hips.x, hips.y}, {shoulder.x, shoulder.y}, {knee.x, knee.y}},
                             {{0, 1}, {0, 2}, {2, 3}}, 200, 200);
-  expectOnlyJointHidden(s, sc, 0, [](TrackOptions& o) { o.visibilityByRegion = false; });
+  expectOnlyJointHidden(s, sc, 0, [](TrackOptions& o) { o.visibility.byRegion = false; });
 }
 
 TEST(TrackVisibility, NeckDrawnOverAShoulderHidesIt) {
@@ -540,7 +531,7 @@ TEST(TrackVisibility, NeckDrawnOverAShoulderHidesIt) {
                                                  cv::Scalar(60, 150, 200));
   Skeleton s = makeSkeleton({{withers.x, withers.y}, {hips.x, hips.y}, {neck.x, neck.y}, {shoulder.x, shoulder.y}},
                             {{0, 1}, {0, 2}, {0, 3}}, 200, 200);
-  expectOnlyJointHidden(s, sc, 3, [](TrackOptions& o) { o.regionSiblingLongestOnly = false; });
+  expectOnlyJointHidden(s, sc, 3, [](TrackOptions& o) { o.visibility.regionSiblingLongestOnly = false; });
 }
 
 TEST(TrackVisibility, FlatPartWhosePointsDieStaysVisible) {
@@ -566,15 +557,14 @@ TEST(TrackVisibility, FlatPartWhosePointsDieStaysVisible) {
     cv::Mat m = rigid(0, {}, {1.0 * f, 0.0});
     frames.push_back(composite(bg, {disc, bar}, {m, m}));
   }
-  TrackOptions o;
-  o.mode = TrackerMode::Fast;
+  TrackOptions o = TrackOptions::fast();
   Tracks t = trackFrames(s, frames, mask0, 10, o);
   for (int f = 1; f < 10; ++f) {
     EXPECT_TRUE(t.visible[f][0]) << "frame " << f;
     EXPECT_TRUE(t.visible[f][1]) << "frame " << f;
     EXPECT_LT((t.positions[f].row(0) - Eigen::RowVector2d(90 + f, 100)).norm(), 1.5) << "frame " << f;
   }
-  o.lostAppearanceCheck = false;
+  o.visibility.lostAppearanceCheck = false;
   Tracks n = trackFrames(s, frames, mask0, 10, o);
   EXPECT_FALSE(n.visible[5][0]);
 }
@@ -604,8 +594,8 @@ TEST(TrackVisibility, PartsMergedIntoOneRegionKeepTheirPoints) {
   Tracks t = trackFrames(s, frames, body.mask, 10, o);
   for (int f = 1; f < 10; ++f)
     for (int j = 0; j < 4; ++j) EXPECT_TRUE(t.visible[f][j]) << "frame " << f << " joint " << j;
-  o.regionMaxReach = 0;
-  o.regionWholeBoneRatio = 0;
+  o.visibility.regionMaxReach = 0;
+  o.visibility.regionWholeBoneRatio = 0;
   Tracks n = trackFrames(s, frames, body.mask, 10, o);
   EXPECT_FALSE(n.visible[5][3]);
 }
