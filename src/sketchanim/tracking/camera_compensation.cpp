@@ -116,10 +116,11 @@ cv::Mat CameraCompensation::warp(const cv::Mat& raw, const Similarity2& S) const
 }
 
 /// Frame 0's corners in view (by the prediction P) and away from the
-/// character (`near`), tracked into the frame warped back by P (`warped`,
-/// with its pyramid when the estimate can use one).
-CameraMotionResult CameraCompensation::anchored(const cv::Mat& raw, const Similarity2& P, const cv::Mat& near,
-                                                cv::Mat& warped, std::vector<cv::Mat>& pyr) const {
+/// character (`near`), tracked into the frame warped back by P.
+CameraCompensation::Anchored CameraCompensation::anchored(const cv::Mat& raw, const Similarity2& P,
+                                                          const cv::Mat& near) const {
+  Anchored a;
+  a.prediction = P;
   std::vector<cv::Point2f> use;
   for (const auto& p : corners0_) {
     const Vec2 q = applySimilarity(P, Vec2(p.x, p.y));
@@ -128,20 +129,23 @@ CameraMotionResult CameraCompensation::anchored(const cv::Mat& raw, const Simila
     if (near.at<unsigned char>(cy, cx)) continue;
     use.push_back(p);
   }
-  warped = warp(raw, P);
-  pyr.clear();
-  if (!spread(use)) return CameraMotionResult{};
+  a.warped = warp(raw, P);
+  if (!spread(use)) return a;
   // The residual to the prediction is kept however small (a still residual
   // left out accumulates through the prediction); stillness is decided on
   // the camera itself.
   CameraMotionOptions co = estimate_;
   co.minMotion = 0;
   // The tracker's pyramids serve the estimate when its LK fits in them.
-  if (co.lkWindow > kLkWindow || co.lkLevels > kLkLevels) return estimateCameraMotion(gray0_, use, warped, co);
+  if (co.lkWindow > kLkWindow || co.lkLevels > kLkLevels) {
+    a.result = estimateCameraMotion(gray0_, use, a.warped, co);
+    return a;
+  }
   // Derivatives only when the frame may be the one tracked (a still camera:
   // the frame itself).
-  buildLkPyramid(warped, pyr, isIdentity(P));
-  return estimateCameraMotion(pyr0_, use, pyr, co);
+  buildLkPyramid(a.warped, a.pyramid, isIdentity(P));
+  a.result = estimateCameraMotion(pyr0_, use, a.pyramid, co);
+  return a;
 }
 
 /// The previous frame's corners away from the character tracked into this one.
@@ -159,29 +163,25 @@ CameraMotionResult CameraCompensation::chained(const cv::Mat& raw, const cv::Mat
 
 WorkFrame CameraCompensation::compensate(const cv::Mat& raw, const CharacterPose& character) {
   if (!on_) return {raw, {}};
-  Similarity2 pred = compose(compose(cam_, invert(camPrev_)), cam_);  // constant velocity
+  const Similarity2 extrapolated = compose(compose(cam_, invert(camPrev_)), cam_);  // constant velocity
   const cv::Mat near = characterMask(cam_, character);  // the character in the previous frame's image
-  cv::Mat predicted;
-  std::vector<cv::Mat> predictedPyr;
-  CameraMotionResult r = anchored(raw, pred, near, predicted, predictedPyr);
-  if (r.status == CameraMotionStatus::Unreliable && !(pred == cam_)) {
+  Anchored a = anchored(raw, extrapolated, near);
+  if (a.result.status == CameraMotionStatus::Unreliable && !(extrapolated == cam_)) {
     // A jerk: the previous frame's camera instead of the extrapolation.
-    cv::Mat w2;
-    std::vector<cv::Mat> p2;
-    CameraMotionResult r2 = anchored(raw, cam_, near, w2, p2);
-    if (r2.status != CameraMotionStatus::Unreliable) pred = cam_, predicted = w2, predictedPyr.swap(p2), r = r2;
+    Anchored b = anchored(raw, cam_, near);
+    if (b.result.status != CameraMotionStatus::Unreliable) a = std::move(b);
   }
   Similarity2 next = cam_;
-  bool found = r.status != CameraMotionStatus::Unreliable;
-  if (r.status == CameraMotionStatus::Moved) {
-    next = compose(pred, r.similarity);
-  } else if (r.status == CameraMotionStatus::Still) {
-    next = pred;
+  bool found = a.result.status != CameraMotionStatus::Unreliable;
+  if (a.result.status == CameraMotionStatus::Moved) {
+    next = compose(a.prediction, a.result.similarity);
+  } else if (a.result.status == CameraMotionStatus::Still) {
+    next = a.prediction;
   } else {
     // Frame 0's background out of view (or hidden): the previous frame's corners, chained.
-    const CameraMotionResult r2 = chained(raw, near);
-    found = r2.status != CameraMotionStatus::Unreliable;
-    if (r2.status == CameraMotionStatus::Moved) next = compose(r2.similarity, cam_);
+    const CameraMotionResult r = chained(raw, near);
+    found = r.status != CameraMotionStatus::Unreliable;
+    if (r.status == CameraMotionStatus::Moved) next = compose(r.similarity, cam_);
   }
   if (cornerMotion(next, workSize_) < estimate_.minMotion) next = identitySimilarity();
   status_ = isIdentity(next) ? CameraMotionStatus::Still
@@ -189,13 +189,15 @@ WorkFrame CameraCompensation::compensate(const cv::Mat& raw, const CharacterPose
   camPrev_ = cam_;
   cam_ = next;
   prevRaw_ = raw;
+  // The frame warped back by the camera: the warp (and pyramid) already made
+  // for the prediction when the camera is the prediction.
   WorkFrame out;
   if (isIdentity(cam_)) {
     out.gray = raw;
-    if (isIdentity(pred)) out.pyramid.swap(predictedPyr);  // raw's
-  } else if (cam_ == pred) {
-    out.gray = predicted;
-    out.pyramid.swap(predictedPyr);
+    if (isIdentity(a.prediction)) out.pyramid.swap(a.pyramid);
+  } else if (cam_ == a.prediction) {
+    out.gray = a.warped;
+    out.pyramid.swap(a.pyramid);
   } else {
     out.gray = warp(raw, cam_);
   }

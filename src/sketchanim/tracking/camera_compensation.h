@@ -59,8 +59,14 @@ class CameraCompensation {
   cv::Mat characterMask(const Similarity2& S, const CharacterPose& character) const;
   bool spread(const std::vector<cv::Point2f>& pts) const;
   cv::Mat warp(const cv::Mat& raw, const Similarity2& S) const;
-  CameraMotionResult anchored(const cv::Mat& raw, const Similarity2& P, const cv::Mat& near, cv::Mat& warped,
-                              std::vector<cv::Mat>& pyr) const;
+  /// An estimate from frame 0's corners under a prediction of the camera.
+  struct Anchored {
+    Similarity2 prediction;
+    cv::Mat warped;                ///< the frame warped back by the prediction
+    std::vector<cv::Mat> pyramid;  ///< its pyramid when the estimate built one
+    CameraMotionResult result;
+  };
+  Anchored anchored(const cv::Mat& raw, const Similarity2& P, const cv::Mat& near) const;
   CameraMotionResult chained(const cv::Mat& raw, const cv::Mat& near) const;
 
   bool on_ = false;

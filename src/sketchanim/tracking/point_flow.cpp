@@ -42,6 +42,22 @@ float parabolaMinimum(float l, float m, float r) {
   return den > 1e-6f ? std::clamp(0.5f * (l - r) / den, -0.5f, 0.5f) : 0.f;
 }
 
+/// Where the template (CV_32F) matches the search image (CV_32F) best under
+/// the mask, to a sub-pixel (a parabola through the neighbours of the minimum).
+Vec2 bestMatch(const cv::Mat& search, const cv::Mat& tmpl, const cv::Mat& mask) {
+  cv::Mat res;
+  cv::matchTemplate(search, tmpl, res, cv::TM_SQDIFF, mask);
+  double mn;
+  cv::Point loc;
+  cv::minMaxLoc(res, &mn, nullptr, &loc, nullptr);
+  double dx = loc.x, dy = loc.y;
+  if (loc.x > 0 && loc.x < res.cols - 1)
+    dx += parabolaMinimum(res.at<float>(loc.y, loc.x - 1), res.at<float>(loc.y, loc.x), res.at<float>(loc.y, loc.x + 1));
+  if (loc.y > 0 && loc.y < res.rows - 1)
+    dy += parabolaMinimum(res.at<float>(loc.y - 1, loc.x), res.at<float>(loc.y, loc.x), res.at<float>(loc.y + 1, loc.x));
+  return Vec2(dx, dy);
+}
+
 }  // namespace
 
 PointFlow::PointFlow(const TrackOptions& opt, double scale, WorkFrame frame0)
@@ -84,13 +100,15 @@ Vec2 PointFlow::coarseShift(const cv::Mat& gray, const TrackPoints& pts, const s
   if (tr.width < 8 || tr.height < 8) return Vec2::Zero();
   const Vec2 c0 = lastShift_;
   const int range = int(std::ceil(kCoarseReach * side));
+  // The template: the previous frame's character, its points' discs as the mask.
   const cv::Size ts(std::max(4, int(std::lround(tr.width / f))), std::max(4, int(std::lround(tr.height / f))));
-  cv::Mat tmpl;
+  cv::Mat tmpl, tf, sf;
   cv::resize(prev_.gray(tr), tmpl, ts, 0, 0, cv::INTER_AREA);
   cv::Mat mask(ts, CV_8UC1, cv::Scalar(0));
   const int rad = std::max(1, int(std::lround(1.5 * pts.spacing / f)));
   for (int i : ids)
     cv::circle(mask, cv::Point(int((pts.cur[i].x - tr.x) / f), int((pts.cur[i].y - tr.y) / f)), rad, 255, cv::FILLED);
+  // The search region: the template's place moved by the previous shift, +- range.
   const cv::Rect sr(tr.x + int(std::lround(c0.x())) - range, tr.y + int(std::lround(c0.y())) - range,
                     tr.width + 2 * range, tr.height + 2 * range);
   const cv::Size ss(int(std::lround(sr.width / f)), int(std::lround(sr.height / f)));
@@ -98,21 +116,12 @@ Vec2 PointFlow::coarseShift(const cv::Mat& gray, const TrackPoints& pts, const s
   cv::Mat big, search;
   cv::getRectSubPix(gray, sr.size(), cv::Point2f(sr.x + 0.5f * (sr.width - 1), sr.y + 0.5f * (sr.height - 1)), big);
   cv::resize(big, search, ss, 0, 0, cv::INTER_AREA);
-  cv::Mat tf, sf, res;
   tmpl.convertTo(tf, CV_32F);
   search.convertTo(sf, CV_32F);
-  cv::matchTemplate(sf, tf, res, cv::TM_SQDIFF, mask);
-  double mn;
-  cv::Point loc;
-  cv::minMaxLoc(res, &mn, nullptr, &loc, nullptr);
-  double dx = loc.x, dy = loc.y;
-  if (loc.x > 0 && loc.x < res.cols - 1)
-    dx += parabolaMinimum(res.at<float>(loc.y, loc.x - 1), res.at<float>(loc.y, loc.x), res.at<float>(loc.y, loc.x + 1));
-  if (loc.y > 0 && loc.y < res.rows - 1)
-    dy += parabolaMinimum(res.at<float>(loc.y - 1, loc.x), res.at<float>(loc.y, loc.x), res.at<float>(loc.y + 1, loc.x));
+  const Vec2 at = bestMatch(sf, tf, mask);
   // The template's origin in the search image is the shift + range (coarse pixels).
   const double fx = double(sr.width) / ss.width, fy = double(sr.height) / ss.height;
-  const Vec2 d(dx * fx - range + c0.x(), dy * fy - range + c0.y());
+  const Vec2 d(at.x() * fx - range + c0.x(), at.y() * fy - range + c0.y());
   if (!d.allFinite()) return Vec2::Zero();
   lastShift_ = d;
   return d;
@@ -152,45 +161,53 @@ int PointFlow::denseFlow(const cv::Mat& prevRegion, const cv::Mat& gray, cv::Rec
   return n;
 }
 
+/// Best's flow: DIS over the character's region, with the coarse shift, kept
+/// unless the flow without it explains clearly more points, and most of them
+/// (flat colours: the coarse match ties anywhere; a character that left the
+/// region, e.g. a teleport, is explained by neither, the shift is kept and
+/// the loss goes to the re-detection). Per point its forward-backward error.
+/// (Measured: taking LK's candidate where its forward-backward error is lower
+/// drags points along the edge of an occluder sliding over them.)
+std::vector<float> PointFlow::shiftedDenseFlow(const cv::Mat& gray, const TrackPoints& pts, const JointState& joints,
+                                               const std::vector<int>& ids, cv::Point2f shift,
+                                               std::vector<cv::Point2f>& to) {
+  const cv::Rect region = denseRegion(pts, joints);
+  const cv::Mat prevRegion = prev_.gray(region).clone();
+  std::vector<float> err(ids.size(), 1e30f);
+  const int n1 = denseFlow(prevRegion, gray, region, pts, ids, shift, to, err);
+  if (verifyShift_ && (shift.x != 0.f || shift.y != 0.f)) {
+    std::vector<cv::Point2f> to0(ids.size());
+    for (std::size_t k = 0; k < ids.size(); ++k) to0[k] = pts.cur[ids[k]];
+    std::vector<float> err0(ids.size(), 1e30f);
+    const int n0 = denseFlow(prevRegion, gray, region, pts, ids, cv::Point2f(0.f, 0.f), to0, err0);
+    if (n1 < kShiftVerifyRatio * n0 && n0 >= 0.5 * double(ids.size())) {
+      to.swap(to0);
+      err.swap(err0);
+      lastShift_ = Vec2::Zero();
+    }
+  }
+  return err;
+}
+
 void PointFlow::move(const WorkFrame& frame, TrackPoints& pts, const JointState& joints) {
   std::vector<int> ids;
   for (std::size_t i = 0; i < pts.size(); ++i)
     if (pts.alive[i]) ids.push_back(int(i));
   if (ids.empty()) return;
-  std::vector<cv::Point2f> from;
-  for (int i : ids) from.push_back(pts.cur[i]);
   cv::Point2f shift(0.f, 0.f);
   if (coarseShift_) {
     const Vec2 d = coarseShift(frame.gray, pts, ids);
     if (d.norm() >= kMinCoarseShift * scale_) shift = cv::Point2f(float(std::round(d.x())), float(std::round(d.y())));
   }
-  std::vector<cv::Point2f> to = from;
-  for (auto& z : to) z += shift;
+  std::vector<cv::Point2f> from, to;
+  for (int i : ids) from.push_back(pts.cur[i]), to.push_back(pts.cur[i] + shift);
   std::vector<float> err;
   if (mode_ == TrackerMode::Fast) {
     FbLkMatch m = forwardBackwardLk(prev_.pyramid, frame.pyramid, from, to, kLkLevels);
     to.swap(m.to);
     err.swap(m.fbError);
   } else {
-    const cv::Rect region = denseRegion(pts, joints);
-    const cv::Mat prevRegion = prev_.gray(region).clone();
-    err.assign(ids.size(), 1e30f);
-    const int n1 = denseFlow(prevRegion, frame.gray, region, pts, ids, shift, to, err);
-    if (verifyShift_ && (shift.x != 0.f || shift.y != 0.f)) {
-      // The shift is kept unless the flow without it explains clearly more
-      // points, and most of them (flat colours: the coarse match ties
-      // anywhere; a character that left the region, e.g. a teleport, is
-      // explained by neither, the shift is kept and the loss goes to the
-      // re-detection).
-      std::vector<cv::Point2f> to0 = from;
-      std::vector<float> err0(ids.size(), 1e30f);
-      const int n0 = denseFlow(prevRegion, frame.gray, region, pts, ids, cv::Point2f(0.f, 0.f), to0, err0);
-      if (n1 < kShiftVerifyRatio * n0 && n0 >= 0.5 * double(ids.size())) {
-        to.swap(to0);
-        err.swap(err0);
-        lastShift_ = Vec2::Zero();
-      }
-    }
+    err = shiftedDenseFlow(frame.gray, pts, joints, ids, shift, to);
   }
   for (std::size_t k = 0; k < ids.size(); ++k) {
     const int i = ids[k];

@@ -37,6 +37,8 @@ class PointFlow {
  private:
   Vec2 coarseShift(const cv::Mat& gray, const TrackPoints& pts, const std::vector<int>& ids);
   cv::Rect denseRegion(const TrackPoints& pts, const JointState& joints) const;
+  std::vector<float> shiftedDenseFlow(const cv::Mat& gray, const TrackPoints& pts, const JointState& joints,
+                                     const std::vector<int>& ids, cv::Point2f shift, std::vector<cv::Point2f>& to);
   int denseFlow(const cv::Mat& prevRegion, const cv::Mat& gray, cv::Rect region, const TrackPoints& pts,
                 const std::vector<int>& ids, cv::Point2f shift, std::vector<cv::Point2f>& to, std::vector<float>& err);
 

@@ -32,7 +32,8 @@ std::vector<double> neighbourhoodRadii(const TrackSkeleton& sk, const std::vecto
 }
 
 /// Texture weight per point from the minimum eigenvalue of the structure
-/// tensor, relative to the 80th percentile: flat points weigh 0.25.
+/// tensor (Shi & Tomasi 1994, "Good Features to Track"), relative to the 80th
+/// percentile: flat points weigh 0.25.
 std::vector<float> textureWeights(const cv::Mat& gray0, const std::vector<cv::Point2f>& p0) {
   cv::Mat eig;
   cv::cornerMinEigenVal(gray0, eig, 5, 3);
@@ -78,37 +79,23 @@ void buildNeighbourhoods(const TrackSkeleton& sk, TrackPoints& pts) {
   }
 }
 
-}  // namespace
-
-TrackPoints samplePoints(const TrackSkeleton& sk, const cv::Mat& gray0, const cv::Mat& mask,
-                         const TrackOptions::Points& opt, double scale) {
-  const cv::Size workSize = gray0.size();
-  const int B = sk.boneCount();
-  std::vector<double> boneLen(B);
-  for (int k = 0; k < B; ++k) boneLen[k] = (sk.j0[sk.boneStart(k)] - sk.j0[sk.boneEnd(k)]).norm();
-  std::vector<double> sorted = boneLen;
-  std::sort(sorted.begin(), sorted.end());
-  const double medianLen = sorted[sorted.size() / 2];
-  TrackPoints pts;
-  pts.jointRadius = neighbourhoodRadii(sk, boneLen, workSize, opt, scale);
-  const std::vector<double>& radius = pts.jointRadius;
-  const double band = opt.bandRadius > 0 ? opt.bandRadius * scale : std::max(4.0, 0.3 * medianLen);
-
-  // Candidate pixels: inside the mask (or the band), assigned to the nearest
-  // bone, within the radius of one of that bone's joints.
-  struct Cand {
-    float x, y;
-    int bone;
-    float t;
-  };
-  std::vector<Cand> cands;
+/// Pixel centres inside the mask (or, without one, within `band` of a bone),
+/// each with its nearest bone, within the radius of one of that bone's joints.
+struct Candidate {
+  float x, y;
+  int bone;
+  float t;
+};
+std::vector<Candidate> candidatePixels(const TrackSkeleton& sk, cv::Size workSize, const cv::Mat& mask, double band,
+                                       const std::vector<double>& radius) {
+  std::vector<Candidate> cands;
   for (int y = 0; y < workSize.height; ++y) {
     for (int x = 0; x < workSize.width; ++x) {
       Vec2 p(x + 0.5, y + 0.5);
       if (!mask.empty() && mask.at<unsigned char>(y, x) <= 127) continue;
       int bestBone = -1;
       double bestD = 1e300, bestT = 0;
-      for (int k = 0; k < B; ++k) {
+      for (int k = 0; k < sk.boneCount(); ++k) {
         double t;
         double d = segmentDistance(p, sk.j0[sk.boneStart(k)], sk.j0[sk.boneEnd(k)], &t);
         if (d < bestD) bestD = d, bestBone = k, bestT = t;
@@ -119,10 +106,27 @@ TrackPoints samplePoints(const TrackSkeleton& sk, const cv::Mat& gray0, const cv
       cands.push_back({float(p.x()), float(p.y()), bestBone, float(bestT)});
     }
   }
+  return cands;
+}
+
+}  // namespace
+
+TrackPoints samplePoints(const TrackSkeleton& sk, const cv::Mat& gray0, const cv::Mat& mask,
+                         const TrackOptions::Points& opt, double scale) {
+  const int B = sk.boneCount();
+  std::vector<double> boneLen(B);
+  for (int k = 0; k < B; ++k) boneLen[k] = (sk.j0[sk.boneStart(k)] - sk.j0[sk.boneEnd(k)]).norm();
+  std::vector<double> sorted = boneLen;
+  std::sort(sorted.begin(), sorted.end());
+  const double medianLen = sorted[sorted.size() / 2];
+  TrackPoints pts;
+  pts.jointRadius = neighbourhoodRadii(sk, boneLen, gray0.size(), opt, scale);
+  const double band = opt.bandRadius > 0 ? opt.bandRadius * scale : std::max(4.0, 0.3 * medianLen);
+  const std::vector<Candidate> cands = candidatePixels(sk, gray0.size(), mask, band, pts.jointRadius);
   // Subsample on a regular grid to about maxPoints.
   const double spacing = std::max(1.0, std::sqrt(double(cands.size()) / std::max(1, opt.maxPoints)));
   pts.spacing = spacing;
-  for (const Cand& c : cands) {
+  for (const Candidate& c : cands) {
     int gx = int(std::floor((c.x - 0.5) / spacing)), gy = int(std::floor((c.y - 0.5) / spacing));
     float cx = float((gx + 0.5) * spacing), cy = float((gy + 0.5) * spacing);
     if (std::abs(c.x - 0.5f - cx) > 0.5f || std::abs(c.y - 0.5f - cy) > 0.5f) continue;

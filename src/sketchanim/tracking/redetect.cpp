@@ -16,6 +16,27 @@ constexpr double kCoarseSide = 40;
 /// Pyramid levels of the re-match from the placement.
 constexpr int kRematchLevels = 2;
 
+/// Frame 0 about c0 turned by `angle` at the coarse scale f on a ts x ts
+/// canvas (CV_32F; q = R (p - c0) / f + (ts/2, ts/2)) and the mask of its
+/// points' discs; false when the mask is nearly empty.
+bool rotatedTemplate(const cv::Mat& gray0, const TrackPoints& pts, const Vec2& c0, double angle, double f, int ts,
+                     cv::Mat& tf, cv::Mat& mask) {
+  const double cs = std::cos(angle) / f, sn = std::sin(angle) / f;
+  cv::Mat aff = (cv::Mat_<double>(2, 3) << cs, -sn, 0.5 * ts - (cs * c0.x() - sn * c0.y()), sn, cs,
+                 0.5 * ts - (sn * c0.x() + cs * c0.y()));
+  cv::Mat tmpl;
+  cv::warpAffine(gray0, tmpl, aff, cv::Size(ts, ts), cv::INTER_AREA, cv::BORDER_CONSTANT);
+  tmpl.convertTo(tf, CV_32F);
+  mask = cv::Mat(ts, ts, CV_8UC1, cv::Scalar(0));
+  const int rad = std::max(1, int(std::lround(0.75 * pts.spacing / f)));
+  for (const auto& p : pts.p0) {
+    const double qx = cs * (p.x - c0.x()) - sn * (p.y - c0.y()) + 0.5 * ts,
+                 qy = sn * (p.x - c0.x()) + cs * (p.y - c0.y()) + 0.5 * ts;
+    cv::circle(mask, cv::Point(int(qx), int(qy)), rad, 255, cv::FILLED);
+  }
+  return cv::countNonZero(mask) >= 8;
+}
+
 /// The coarse search: the rotation and the centre (work pixels) where frame
 /// 0's points region matches `gray` best; false when nothing was matched.
 struct Placement {
@@ -37,22 +58,9 @@ bool bestPlacement(const cv::Mat& gray0, const cv::Mat& gray, const TrackPoints&
   double bestCost = 1e300;
   const double range = kRangeDegrees * M_PI / 180, stepA = stepDegrees * M_PI / 180;
   for (double ang = -range; ang <= range + 1e-9; ang += stepA) {
-    // The coarse template: q = R (p - c0) / f + (ts/2, ts/2).
-    const double cs = std::cos(ang) / f, sn = std::sin(ang) / f;
-    cv::Mat aff = (cv::Mat_<double>(2, 3) << cs, -sn, 0.5 * ts - (cs * c0.x() - sn * c0.y()), sn, cs,
-                   0.5 * ts - (sn * c0.x() + cs * c0.y()));
-    cv::Mat tmpl, tf;
-    cv::warpAffine(gray0, tmpl, aff, cv::Size(ts, ts), cv::INTER_AREA, cv::BORDER_CONSTANT);
-    tmpl.convertTo(tf, CV_32F);
-    cv::Mat mask(ts, ts, CV_8UC1, cv::Scalar(0));
-    const int rad = std::max(1, int(std::lround(0.75 * pts.spacing / f)));
-    for (const auto& p : pts.p0) {
-      const double qx = cs * (p.x - c0.x()) - sn * (p.y - c0.y()) + 0.5 * ts,
-                   qy = sn * (p.x - c0.x()) + cs * (p.y - c0.y()) + 0.5 * ts;
-      cv::circle(mask, cv::Point(int(qx), int(qy)), rad, 255, cv::FILLED);
-    }
+    cv::Mat tf, mask;
+    if (!rotatedTemplate(gray0, pts, c0, ang, f, ts, tf, mask)) continue;
     const double area = cv::countNonZero(mask);
-    if (area < 8) continue;
     cv::Mat res;
     cv::matchTemplate(sf, tf, res, cv::TM_SQDIFF, mask);
     double mn;

@@ -6,11 +6,11 @@
 // around it ("track together"). Limbs that turn faster than the flow follows
 // are found by an articulated search (each bone turned about its parent
 // joint, scored by frame-0 appearance); fast whole-body motion by a coarse
-// template match before the flow (Best).
+// template match before the flow (best preset).
 // A joint whose neighbourhood points are lost (occluded) is carried with its
 // parent by the skeleton until its points are re-acquired; a joint is hidden
 // when the points seen at its position belong to other parts (or none are
-// left). When tracking is lost (Best), the whole frame-0 character is
+// left). When tracking is lost (best preset), the whole frame-0 character is
 // searched for over the frame (with rotation) and tracking resumes there.
 //
 // A moving camera (pan, zoom, roll) is compensated: the tracker works in frame
@@ -22,10 +22,16 @@
 //
 // Memory is flat in the number of frames: the tracker keeps frame 0 and the
 // previous frame only. Deterministic: same frames, same options, same output.
+//
+// The parts, one file each: track_options.h (options, presets), point_set.h,
+// point_flow.h and forward_backward_lk.h (the flow), joint_fit.h,
+// bone_search.h, rematch.h, redetect.h, visibility.h, camera_compensation.h;
+// track_loop.h runs a tracker over a clip. Figures: docs/experiments/tracking.md.
 #pragma once
 #include <Eigen/Core>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "sketchanim/core/skeleton.h"
 #include "sketchanim/tracking/track_options.h"
@@ -38,7 +44,7 @@ struct TrackStep {
   Eigen::MatrixX2d positions;  ///< #J by 2 joint positions (x, y), input-frame pixels
   std::vector<bool> visible;   ///< #J flags
   int livePoints = 0;          ///< tracked points currently alive (diagnostic)
-  int agreeingPoints = 0;      ///< live points agreeing with frame 0's grey values (diagnostic; Best)
+  int agreeingPoints = 0;      ///< live points agreeing with frame 0's grey values (diagnostic; with re-detection on)
   bool redetected = false;     ///< the whole-skeleton re-detection was adopted this frame (diagnostic)
   /// The camera's similarity from frame 0 to this frame (input-frame pixels;
   /// the identity with TrackOptions::camera off or a still camera).

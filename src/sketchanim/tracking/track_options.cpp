@@ -30,11 +30,10 @@ TrackOptions TrackOptions::fast() {
   o.mode = TrackerMode::Fast;
   o.points.maxPoints = 800;
   o.flow.rematchInterval = 4;
-  // Measured worse with Lucas-Kanade's sparse points (-0.07 <delta>avg).
+  // Measured worse with Lucas-Kanade's sparse points (docs/experiments/tracking.md).
   o.search.coarseShift = false;
   o.redetect.enabled = false;
-  // Should it be turned on: a coarser search, backing off to 16 frames
-  // (without the back-off 25 fps instead of 65 at 512 x 512).
+  // Should it be turned on: a coarser search, backing off to 16 frames.
   o.redetect.stepDegrees = 15;
   o.redetect.maxWait = 16;
   return o;

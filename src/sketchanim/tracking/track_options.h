@@ -127,9 +127,8 @@ struct TrackOptions {
   /// The most accurate tracker (the defaults).
   static TrackOptions best();
   /// Faster than real time: Lucas-Kanade on fewer points, re-matched every 4
-  /// frames, no coarse shift, no re-detection (Fast's sparse points look
-  /// lost on ordinary clips; with the back-off below it would still double
-  /// the cost of a step).
+  /// frames, no coarse shift, no re-detection (Lucas-Kanade's sparse points
+  /// look lost on ordinary clips, so the search would run often).
   static TrackOptions fast();
   /// best() or fast().
   static TrackOptions preset(TrackerMode mode);

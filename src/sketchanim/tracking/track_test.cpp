@@ -19,6 +19,7 @@
 #include "sketchanim/core/tracks.h"
 #include "sketchanim/io/json_files.h"
 #include "sketchanim/tracking/smooth_tracks.h"
+#include "sketchanim/tracking/test_scenes.h"
 #include "sketchanim/tracking/track_loop.h"
 #include "test_util.h"
 
@@ -29,12 +30,7 @@ namespace fs = std::filesystem;
 
 /// A smooth random colour texture (deterministic for a seed).
 cv::Mat texture(cv::Size size, int seed, double blur = 2.0) {
-  cv::RNG rng(seed);
-  cv::Mat t(size, CV_8UC3);
-  rng.fill(t, cv::RNG::UNIFORM, cv::Scalar::all(20), cv::Scalar::all(235));
-  cv::GaussianBlur(t, t, cv::Size(0, 0), blur);
-  cv::normalize(t, t, 20, 235, cv::NORM_MINMAX);
-  return t;
+  return testing::noiseTexture(size, seed, CV_8UC3, blur);
 }
 
 /// A layer: colour and coverage in frame-0 coordinates, moved by a 2x3 affine.

@@ -65,6 +65,20 @@ double lengthIn(const RegionLengths& inside, int k, int l) {
   return 0.0;
 }
 
+/// Per region, its main bone (the most length inside it; -1: none) with that
+/// length, and the second bone's length.
+struct MainBones {
+  std::vector<int> bone;
+  std::vector<double> length, second;
+  MainBones(const RegionLengths& inside, int regions) : bone(regions, -1), length(regions, 0.0), second(regions, 0.0) {
+    for (std::size_t k = 0; k < inside.size(); ++k)
+      for (auto& [l, len] : inside[k]) {
+        if (len > length[l]) second[l] = length[l], length[l] = len, bone[l] = int(k);
+        else second[l] = std::max(second[l], len);
+      }
+  }
+};
+
 /// The region of the point at (x, y): its pixel's, or on an edge the nearest
 /// within kEdgeReach; <= 0 for none.
 int regionAt(const cv::Mat& labels, int x, int y) {
@@ -112,13 +126,10 @@ void assignPointsToRegions(const cv::Mat& frame0Bgr, const cv::Mat& mask, const 
   const int n = regionLabels(frame0Bgr, mask, labels);
   if (n <= 1) return;
   const RegionLengths inside = boneLengthsInRegions(sk, labels);
-  std::vector<int> mainBone(n, -1);
-  std::vector<double> mainLen(n, 0.0), secondLen(n, 0.0);
-  for (int k = 0; k < sk.boneCount(); ++k)
-    for (auto& [l, len] : inside[k]) {
-      if (len > mainLen[l]) secondLen[l] = mainLen[l], mainLen[l] = len, mainBone[l] = k;
-      else secondLen[l] = std::max(secondLen[l], len);
-    }
+  const MainBones main(inside, n);
+  const std::vector<int>& mainBone = main.bone;
+  const std::vector<double>& mainLen = main.length;
+  const std::vector<double>& secondLen = main.second;
   const BoneFamily family(sk);
   Vec2 lo = sk.j0[0], hi = sk.j0[0];
   for (int j = 1; j < sk.J; ++j) lo = lo.cwiseMin(sk.j0[j]), hi = hi.cwiseMax(sk.j0[j]);

@@ -15,8 +15,8 @@
 namespace sketchanim::tracking {
 
 /// Sets pts.visBone, the bone whose part each point shows: frame0Bgr (CV_8UC3,
-/// work size) cut into regions at colour edges (Canny, closed by a 3x3
-/// dilation) inside `mask` (CV_8UC1 work size, or empty); a region's main
+/// work size) cut into regions at colour edges (Canny 1986, "A Computational
+/// Approach to Edge Detection"; closed by a 3x3 dilation) inside `mask` (CV_8UC1 work size, or empty); a region's main
 /// bone is the bone with the most length inside it. A point whose bone has
 /// much less length in its region than the main bone shows the main bone's
 /// part, unless the main bone is an ancestor or (opt.regionSiblingLongestOnly:
