@@ -10,13 +10,16 @@
 // Coordinates: work pixels, x right, y down.
 #pragma once
 #include <opencv2/core.hpp>
-#include <opencv2/video/tracking.hpp>
 #include <vector>
 
 #include "sketchanim/tracking/camera_compensation.h"
 #include "sketchanim/tracking/point_set.h"
 #include "sketchanim/tracking/track_options.h"
 #include "sketchanim/tracking/track_state.h"
+
+namespace cv {
+class DISOpticalFlow;
+}
 
 namespace sketchanim::tracking {
 
