@@ -492,6 +492,14 @@ void printJointStats(const std::map<std::string, JointStats>& perJoint) {
   }
 }
 
+// A real case is scored where it has a full sketch skeleton as truth; a case
+// with other truth (ad-char1: named joints only) is skipped with a line.
+bool hasSketchSkeletonTruth(const fs::path& d) {
+  if (fs::exists(d / "sketch_skeleton.json")) return true;
+  std::fprintf(stderr, "%s: no sketch_skeleton.json, skipped\n", d.filename().string().c_str());
+  return false;
+}
+
 void realMapOnly(const fs::path& root, const std::string& pictures = "") {
   std::printf("\n| real case | mapping error mean / max %% | ms |\n|---|---|---|\n");
   std::vector<fs::path> dirs;
@@ -499,6 +507,7 @@ void realMapOnly(const fs::path& root, const std::string& pictures = "") {
     if (e.is_directory()) dirs.push_back(e.path());
   std::sort(dirs.begin(), dirs.end());
   for (const fs::path& d : dirs) {
+    if (!hasSketchSkeletonTruth(d)) continue;
     Skeleton kv = readSkeleton((d / "video_skeleton.json").string());
     Skeleton ks = readSkeleton((d / "sketch_skeleton.json").string());
     cv::Mat sketchMask = loadMask((d / "sketch_mask.png").string());
@@ -631,6 +640,7 @@ void realData(const fs::path& root, json& out) {
     if (!e.is_directory()) continue;
     fs::path d = e.path();
     std::string name = d.filename().string();
+    if (!hasSketchSkeletonTruth(d)) continue;
     Skeleton kv = readSkeleton((d / "video_skeleton.json").string());
     Skeleton ks = readSkeleton((d / "sketch_skeleton.json").string());
     cv::Mat sketchMask = loadMask((d / "sketch_mask.png").string());
