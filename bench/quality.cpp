@@ -312,7 +312,7 @@ CaseScore scoreCase(SynthKind kind, std::uint64_t seed, int maxFrames, const fs:
     return cs;
   }
   a.add("pipeline_ms", msSince(t0));
-  for (const auto& t : r.timings) a.add("stage_" + t.stage + "_ms", t.ms);
+  for (const auto& t : r.timings) a.add("stage_" + std::string(stageName(t.stage)) + "_ms", t.ms);
   std::vector<Eigen::MatrixX2d> ours = skin(r.mesh, r.weights, r.restSkeleton, r.sketchPoses);
 
   MeshResult tm = buildMesh(bs, c.sketchSkeleton);

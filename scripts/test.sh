@@ -13,17 +13,19 @@ jobs=$(nproc 2>/dev/null || echo 2)
 if [ "${1:-}" = "--sanitize" ]; then
   dir=build-asan
   cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Debug -DSKETCHANIM_SANITIZE=ON \
-        -DSKETCHANIM_BENCH=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"
+        -DSKETCHANIM_TESTS=ON -DSKETCHANIM_BENCH=OFF -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   label_args=(-LE slow)
 else
   dir=build
-  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release
+  # Tests and benchmarks on explicitly: a build/ configured by demo.sh has them off.
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSKETCHANIM_TESTS=ON -DSKETCHANIM_BENCH=ON
   label_args=()
 fi
 cmake --build "$dir" -j"$jobs"
-ctest --test-dir "$dir" --output-on-failure -j"$jobs" "${label_args[@]}"
+# A run that executes no test fails (--no-tests=error).
+ctest --test-dir "$dir" --output-on-failure --no-tests=error -j"$jobs" "${label_args[@]}"
 if [ "$dir" = build ]; then
   if [ -d tests/browser/node_modules/playwright-core ] && [ -x /usr/bin/chromium ]; then
     echo "== studio browser test (screenshots in $dir/browser-shots)"

@@ -19,7 +19,7 @@ function(sketchanim_test src)
   string(REGEX REPLACE "_test$" "" stage ${name})
   add_executable(test_${stage} ${src})
   target_compile_options(test_${stage} PRIVATE -Wall -Wextra)
-  target_link_libraries(test_${stage} PRIVATE ${ARGN} sketchanim_testutil GTest::gtest GTest::gtest_main)
+  target_link_libraries(test_${stage} PRIVATE ${ARGN} sketchanim_testutil ${OpenCV_LIBS} GTest::gtest GTest::gtest_main)
   add_dependencies(test_${stage} sketchanim)  # tests that run the CLI need it built
   gtest_discover_tests(test_${stage} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${stage})
 endfunction()

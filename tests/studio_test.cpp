@@ -540,9 +540,15 @@ TEST(Studio, WholeFlowFramesSkeletonMapAnimateAndDownloads) {
   EXPECT_GT(aj["elapsedMs"].get<long long>(), 0);
   std::vector<std::string> stages;
   for (const auto& st : aj["stages"]) stages.push_back(st["name"]);
-  // With the sketch skeleton set, mapping is skipped.
+  // Every stage of the vocabulary (GET /api/stages), in the order they started.
+  Reply vocabulary = s.get("/api/stages");
+  ASSERT_EQ(vocabulary.status, 200);
+  std::vector<std::string> expected;
+  for (const auto& st : vocabulary.js()) expected.push_back(st.value("name", ""));
+  EXPECT_EQ(expected, (std::vector<std::string>{"segment_sketch", "segment_frame", "map", "track", "motion", "mesh",
+                                                "weights", "depth", "skin", "render"}));
   std::ptrdiff_t previous = -1;
-  for (const char* name : {"segment", "track", "mesh and weights", "render"}) {
+  for (const std::string& name : expected) {
     auto at = std::find(stages.begin(), stages.end(), name);
     EXPECT_NE(at, stages.end()) << name << " in " << aj["stages"].dump();
     EXPECT_GT(at - stages.begin(), previous) << "stages in the order they started: " << aj["stages"].dump();

@@ -4,7 +4,10 @@ import { SkeletonEditor } from './skeleton-editor.js';
 import { Preview } from './preview.js';
 
 const $ = (id) => document.getElementById(id);
-const STAGES = ['segment', 'map skeleton', 'track', 'mesh and weights', 'render'];
+// The pipeline's stages, [{name, label}] in run order, from GET /api/stages (the
+// names the job's progress uses); filled before the first Animate.
+let STAGES = [];
+const stageNames = () => STAGES.map((s) => s.name);
 const DOWNLOADS = [
   ['animation.mp4', 'MP4 video'], ['animation.gif', 'GIF'], ['animation.webm', 'WebM (alpha)'],
   ['frames.zip', 'PNG frames (zip)'], ['sketch_skeleton.json', 'sketch skeleton'], ['video_skeleton.json', 'video skeleton'],
@@ -493,12 +496,12 @@ $('optBgColor').addEventListener('input', () => { if (S.preview) preview.setBack
 function buildStages() {
   const box = $('stages');
   box.innerHTML = '';
-  for (const name of STAGES) {
+  for (const { name, label } of STAGES) {
     const row = document.createElement('div');
     row.className = 'stage-row';
     row.dataset.stage = name;
     row.innerHTML = `<span class="name"></span><div class="bar"><i></i></div><span class="pct">–</span>`;
-    row.querySelector('.name').textContent = name;
+    row.querySelector('.name').textContent = label;
     box.appendChild(row);
   }
 }
@@ -510,9 +513,10 @@ function badge(text) {
 function showStages(job) {
   const started = new Map((job.stages || []).map((s) => [s.name, s.fraction || 0]));
   let lastStarted = -1;
-  STAGES.forEach((n, i) => { if (started.has(n)) lastStarted = i; });
+  const names = stageNames();
+  names.forEach((n, i) => { if (started.has(n)) lastStarted = i; });
   for (const row of $('stages').children) {
-    const name = row.dataset.stage, i = STAGES.indexOf(name);
+    const name = row.dataset.stage, i = names.indexOf(name);
     let f = started.get(name), cls = '';
     if (job.state === 'done') { cls = started.has(name) || i > lastStarted ? 'done' : 'skipped'; if (cls === 'done') f = 1; }
     else if (f === undefined) cls = i < lastStarted ? 'skipped' : '';
@@ -522,7 +526,7 @@ function showStages(job) {
     row.querySelector('.pct').textContent = cls === 'skipped' ? 'skip' : f === undefined ? '–' : Math.round(f * 100) + '%';
   }
   const cur = [...(job.stages || [])].reverse().find((s) => (s.fraction || 0) < 1) || (job.stages || [])[job.stages.length - 1];
-  badge(job.state === 'queued' ? queuedText(job) : job.state === 'done' ? '' : cur ? `Animating · ${cur.name} ${Math.round((cur.fraction || 0) * 100)}%` : 'Animating…');
+  badge(job.state === 'queued' ? queuedText(job) : job.state === 'done' ? '' : cur ? `Animating · ${(STAGES.find((s) => s.name === cur.name) || { label: cur.name }).label} ${Math.round((cur.fraction || 0) * 100)}%` : 'Animating…');
 }
 
 async function doAnimate({ depthEdit = false } = {}) {
@@ -533,7 +537,7 @@ async function doAnimate({ depthEdit = false } = {}) {
   st.className = 'status inline';
   st.textContent = 'Starting…';
   buildStages();
-  message(depthEdit ? 'Rendering the final files with the edited depths…' : 'Animating: segment, map, track, mesh and weights, render. The preview opens when it is done.', 'info');
+  message(depthEdit ? 'Rendering the final files with the edited depths…' : `Animating: ${STAGES.map((s) => s.label).join(', ')}. The preview opens when it is done.`, 'info');
   try {
     if (!(await ensureSkeletonSaved())) { st.textContent = ''; return; }
     if (depthEdit) {
@@ -798,9 +802,10 @@ function updateUI() {
 // start: one project per page load
 
 async function start() {
-  buildStages();
   updateUI();
   try {
+    STAGES = await api('GET', '/api/stages');
+    buildStages();
     const r = await api('POST', '/api/projects');
     S.project = r.id;
     $('projectInfo').textContent = `project ${r.id.slice(0, 8)}`;

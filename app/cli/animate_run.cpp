@@ -260,7 +260,7 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
     for (auto& w : writers) w->write(frame);
     if (k % std::max(1, totalFrames / 12) == 0 && sheet.size() < 12) sheet.push_back(frame.clone());
   };
-  auto progress = [&](const std::string& stage, double f) { ctx.progress(stage, f); };
+  auto progress = [&](Stage stage, double f) { ctx.progress(stage, f); };
   PipelineResult r = animate(input, video, options, begin, sink, progress);
   // A warning the reader found while reading (see FrameCounting::Container).
   if (const auto* rs = dynamic_cast<const ReaderSource*>(&video);
@@ -277,6 +277,15 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
     ctx.info("wrote " + out + " (" + std::to_string(r.outputFrames) + " frames, " + std::to_string(r.outputWidth) +
              "x" + std::to_string(r.outputHeight) + " at " + std::to_string(r.outputFps) + " fps)");
   return r;
+}
+
+void rethrowNamingFile(const PipelineInputError& e, const PipelineFiles& files) {
+  using I = PipelineInputError::Input;
+  const std::string& file = e.input == I::Sketch     ? files.sketch
+                            : e.input == I::Video    ? files.video
+                            : e.input == I::Skeleton ? files.skeleton
+                                                     : files.sketchSkeleton;
+  throw inputError(file, e.what());
 }
 
 }  // namespace sketchanim::app

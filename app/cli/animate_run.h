@@ -59,6 +59,14 @@ class ReaderSource : public FrameSource {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The files a PipelineInputError can be about, so it can be rethrown naming one.
+struct PipelineFiles {
+  std::string sketch, video, skeleton, sketchSkeleton;
+};
+
+/// Rethrows a PipelineInputError as an InputError naming the file it is about.
+[[noreturn]] void rethrowNamingFile(const PipelineInputError& e, const PipelineFiles& files);
+
 /// "#rrggbb", "white", "black", "grey", "transparent"/"none" -> BGRA; false if not a colour.
 bool parseColour(const std::string& text, cv::Scalar& bgra);
 

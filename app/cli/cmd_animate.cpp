@@ -63,11 +63,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
     throw inputError(a.skeleton, p + " of " + a.video);
   if (!a.videoMask.empty()) in.videoMask = loadMask(a.videoMask, video.width(), video.height());
 
-  PipelineOptions opt;
-  opt.track.mode = trackerModeFromString(a.tracker);
-  // The fast preset also segments frame 0 at a lower working size (half
-  // GrabCut's time; the same mean IoU on the synthetic frames, see segment.h).
-  if (opt.track.mode == TrackerMode::Fast) opt.frameSegment.maxSide = 256;
+  PipelineOptions opt = PipelineOptions::preset(a.tracker);
   opt.motion.scaleBones = a.scaleBones == "on";
   opt.size = a.size;
   opt.fps = a.fps;
@@ -79,7 +75,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   files.debugDir = a.debug;
   files.videoPath = a.video;
   files.videoWarningShown = video.warning();
-  files.fastEncode = opt.track.mode == TrackerMode::Fast;
+  files.fastEncode = a.tracker == "fast";
   if (!a.background.empty()) {
     files.backgroundGiven = true;
     cv::Scalar c;
@@ -95,12 +91,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   try {
     runAnimation(in, video, opt, files, ctx);
   } catch (const PipelineInputError& e) {
-    using I = PipelineInputError::Input;
-    const std::string& file = e.input == I::Sketch    ? a.sketch
-                              : e.input == I::Video   ? a.video
-                              : e.input == I::Skeleton ? a.skeleton
-                                                       : a.sketchSkeleton;
-    throw inputError(file, e.what());
+    rethrowNamingFile(e, {a.sketch, a.video, a.skeleton, a.sketchSkeleton});
   }
   return 0;
 }

@@ -77,8 +77,7 @@ int runDemo(const DemoArgs& a, Context& ctx) {
   in.sketchHasAlpha = c.sketchTransparent;
   in.videoSkeleton = c.videoSkeleton;
   ReaderSource video(p("video.mp4"));
-  PipelineOptions opt;
-  opt.track.mode = trackerModeFromString(a.tracker);
+  PipelineOptions opt = PipelineOptions::preset(a.tracker);
   opt.size = 480;
   AnimateFiles files;
   files.outs = {p("demo.mp4"), p("demo.gif")};

@@ -5,22 +5,24 @@
 // 1-5 and 7-8). --out gets the sketch skeleton at rest (where the joints sit
 // in the drawing: what `animate --sketch-skeleton` takes); --posed gets it
 // pose-matched to the frame (Eq. 2). --frame may be an image or a video
-// (its first frame is used).
+// (its first frame is used, and its background model is sampled from it as
+// animate does). The stages are the pipeline's own (segmentSketchInput,
+// segmentFrameInput, mapInputs), so map and animate map a case alike.
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <tuple>
 #include <vector>
 
+#include "cli/animate_run.h"
 #include "cli/command.h"
-#include "sketchanim/geometry/contour.h"
 #include "sketchanim/core/error.h"
 #include "sketchanim/io/fs_util.h"
 #include "sketchanim/io/image_io.h"
 #include "sketchanim/mapping/mapping.h"
 #include "sketchanim/debug/overlay.h"
-#include "sketchanim/segment/segment.h"
 #include "sketchanim/core/skeleton.h"
 #include "sketchanim/io/video_io.h"
 #include "sketchanim/io/json_files.h"
@@ -79,7 +81,15 @@ int runMap(const MapArgs& a, Context& ctx) {
   if (!a.posed.empty()) checkOutputPath(a.posed, inputs);
 
   const LoadedImage sketch = loadImage(a.sketch);
-  const cv::Mat frame = readFirstFrame(a.frame);
+  // A video as --frame: frame 0, and the frames animate samples for its background model.
+  std::unique_ptr<ReaderSource> videoFrames;
+  cv::Mat frame;
+  if (isStillImagePath(a.frame)) {
+    frame = readFirstFrame(a.frame);
+  } else {
+    videoFrames = std::make_unique<ReaderSource>(a.frame);
+    if (!videoFrames->read(frame) || frame.empty()) throw inputError(a.frame, "the video has no frames");
+  }
   for (const auto& [file, w, h] : {std::tuple{a.sketch, sketch.bgra.cols, sketch.bgra.rows},
                                    std::tuple{a.frame, frame.cols, frame.rows}})
     if (w < 16 || h < 16)
@@ -88,41 +98,34 @@ int runMap(const MapArgs& a, Context& ctx) {
   const Skeleton video = readSkeleton(a.skeleton);
   if (std::string p = jointOutsideImage(video, frame.cols, frame.rows); !p.empty())
     throw inputError(a.skeleton, p + " of " + a.frame);
+  const cv::Mat userSketchMask =
+      a.sketchMask.empty() ? cv::Mat() : loadMask(a.sketchMask, sketch.bgra.cols, sketch.bgra.rows);
+  const cv::Mat userFrameMask = a.frameMask.empty() ? cv::Mat() : loadMask(a.frameMask, frame.cols, frame.rows);
 
-  cv::Mat sketchMask, frameMask;
-  if (!a.sketchMask.empty()) {
-    sketchMask = loadMask(a.sketchMask, sketch.bgra.cols, sketch.bgra.rows);
-  } else {
-    SegmentResult s = segmentSketch(sketch.bgra, sketch.hasAlpha);
-    if (s.status != SegmentStatus::Ok) throw inputError(a.sketch, "no drawing found: " + s.message);
-    for (const auto& w : s.warnings) ctx.warn(a.sketch + ": " + w);
-    sketchMask = s.mask;
+  // Stages 1-5 and 7-8 exactly as animate runs them (its default preset).
+  PipelineOptions o = PipelineOptions::best();
+  o.mapping.match.method = a.matcher == "cpd" ? ShapeMatchMethod::Cpd : ShapeMatchMethod::Dp;
+  o.mapping.match.allowMirror = a.mirror;
+  SegmentedShape sketchSide, frameSide;
+  MappedSkeletons m;
+  try {
+    sketchSide = segmentSketchInput(sketch.bgra, sketch.hasAlpha, userSketchMask);
+    frameSide = segmentFrameInput(frame, video, userFrameMask, videoFrames.get(), o);
+    m = mapInputs(video, std::nullopt, frameSide.boundary, sketchSide.boundary, sketch.bgra.size(), o);
+  } catch (const PipelineInputError& e) {
+    rethrowNamingFile(e, {a.sketch, a.frame, a.skeleton, ""});
   }
-  if (!a.frameMask.empty()) {
-    frameMask = loadMask(a.frameMask, frame.cols, frame.rows);
-  } else {
-    SegmentResult s = segmentFrame(frame, video);
-    if (s.status != SegmentStatus::Ok) throw inputError(a.frame, "no character found on the first frame: " + s.message);
-    for (const auto& w : s.warnings) ctx.warn(a.frame + ": " + w);
-    frameMask = s.mask;
-  }
-  const ContourResult cs = traceBoundary(sketchMask);
-  if (cs.status != ContourStatus::Ok) throw inputError(a.sketch, "the drawing has no usable outline: " + cs.message);
-  const ContourResult cv = traceBoundary(frameMask);
-  if (cv.status != ContourStatus::Ok) throw inputError(a.frame, "the character has no usable outline: " + cv.message);
+  for (const auto& w : sketchSide.warnings) ctx.warn(a.sketch + ": " + w);
+  for (const auto& w : frameSide.warnings) ctx.warn(a.frame + ": " + w);
+  for (const auto& w : m.warnings) ctx.warn(w);
+  const MappingResult& r = m.mapping;
+  const cv::Mat& sketchMask = sketchSide.mask;
+  const cv::Mat& frameMask = frameSide.mask;
+  const Eigen::MatrixX2d& sketchBoundary = sketchSide.boundary;
+  const Eigen::MatrixX2d& frameBoundary = frameSide.boundary;
 
-  MappingOptions o;
-  o.match.method = a.matcher == "cpd" ? ShapeMatchMethod::Cpd : ShapeMatchMethod::Dp;
-  o.match.allowMirror = a.mirror;
-  const MappingResult r = mapSkeletonToSketch(video, cv.polygon, cs.polygon, o);
-  if (r.status == MappingStatus::Failed) throw inputError(a.sketch, "the skeleton could not be mapped: " + r.message);
-  for (const auto& w : r.warnings) ctx.warn("mapping: " + w);
-
-  Skeleton rest = r.mapped, posed = r.poseMatched;
-  for (Skeleton* k : {&rest, &posed}) {
-    k->imageWidth = sketch.bgra.cols;
-    k->imageHeight = sketch.bgra.rows;
-  }
+  const Skeleton& rest = m.rest;
+  const Skeleton& posed = m.posed;
   writeSkeleton(a.out, rest);
   if (!a.posed.empty()) writeSkeleton(a.posed, posed);
 
@@ -137,12 +140,12 @@ int runMap(const MapArgs& a, Context& ctx) {
     writePng(p("frame_mask.png"), frameMask);
     writeSkeleton(p("sketch_skeleton.json"), rest);
     writeSkeleton(p("sketch_skeleton_posed.json"), posed);
-    cv::Mat pic = drawPolygon(sketchBgr, cs.polygon, cv::Scalar(0, 0, 255), 2);
+    cv::Mat pic = drawPolygon(sketchBgr, sketchBoundary, cv::Scalar(0, 0, 255), 2);
     pic = drawSkeleton(pic, posed.joints, posed.bones, {}, cv::Scalar(200, 120, 0));
     writePng(p("sketch_skeleton.png"), drawSkeleton(pic, rest.joints, rest.bones));
-    writePng(p("correspondence.png"), correspondencePicture(frameBgr, sketchBgr, cv.polygon, cs.polygon, r, video));
+    writePng(p("correspondence.png"), correspondencePicture(frameBgr, sketchBgr, frameBoundary, sketchBoundary, r, video));
   }
-  ctx.info("map: " + a.out + " (" + toString(o.match.method) + " matcher, start " + r.match.startUsed + ", " +
+  ctx.info("map: " + a.out + " (" + toString(o.mapping.match.method) + " matcher, start " + r.match.startUsed + ", " +
            std::to_string(r.warnings.size()) + " warning(s), root " + rest.names[r.root] + ")");
   return 0;
 }

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -29,20 +30,19 @@ constexpr int kMinSide = 16;  // as animate: smaller images have no room for a s
 
 struct SegmentArgs {
   std::string image, out, kind = "sketch", skeleton, video, debug;
-  int samples = 15;
+  int samples = PipelineOptions::best().backgroundSamples;
 };
 
-// Up to `count` frames spread evenly over the video (frame 0 included).
-std::vector<cv::Mat> sampleVideo(const std::string& path, int count) {
-  VideoReader reader(path);
-  int n = reader.info().frameCount;
-  std::vector<cv::Mat> out;
-  if (count < 3 || n < 3) return out;
-  int step = std::max(1, n / count);
-  cv::Mat f;
-  for (int i = 0; reader.read(f); ++i)
-    if (i % step == 0 && static_cast<int>(out.size()) < count) out.push_back(f.clone());
-  return out;
+// The frames animate samples for frame 0's background model, with `frame0`
+// (the --image) as the first.
+std::vector<cv::Mat> sampleVideo(const std::string& path, const cv::Mat& frame0, int count) {
+  ReaderSource video(path);
+  cv::Mat first;
+  if (!video.read(first)) return {};
+  if (first.size() != frame0.size())
+    throw inputError(path, "frames are " + std::to_string(first.cols) + "x" + std::to_string(first.rows) +
+                               " but the image is " + std::to_string(frame0.cols) + "x" + std::to_string(frame0.rows));
+  return sampleBackgroundFrames(video, frame0, count);
 }
 
 // --debug: the mask over the image with the boundary polygon's points and,
@@ -89,15 +89,15 @@ int runSegment(const SegmentArgs& a, Context& ctx) {
       throw inputError(a.skeleton, p + " of " + a.image);
   }
   if (a.kind == "frame") {
+    // As animate segments frame 0: its options, its background samples.
+    const PipelineOptions o = PipelineOptions::best();
     std::vector<cv::Mat> samples;
     if (!a.video.empty()) {
-      samples = sampleVideo(a.video, a.samples);
-      if (!samples.empty() && samples.front().size() != img.bgra.size())
-        throw inputError(a.video, "frames are " + std::to_string(samples.front().cols) + "x" +
-                                      std::to_string(samples.front().rows) + " but " + a.image + " is " +
-                                      std::to_string(img.bgra.cols) + "x" + std::to_string(img.bgra.rows));
+      cv::Mat frame0;
+      cv::cvtColor(img.bgra, frame0, cv::COLOR_BGRA2BGR);
+      samples = sampleVideo(a.video, frame0, a.samples);
     }
-    res = segmentFrame(img.bgra, sk, samples);
+    res = segmentFrame(img.bgra, sk, samples, o.frameSegment);
   } else {
     res = segmentSketch(img.bgra, img.hasAlpha);
   }
@@ -127,8 +127,8 @@ Registrar reg("segment", "Mask of a sketch's drawing, or of the character on a v
                 sub.add_option("--debug", a->debug,
                                "write mask_overlay.png (mask over the image, boundary points) and, for a sketch "
                                "with --skeleton, mesh.png (the mesh wireframe) to this folder");
-                sub.add_option("--samples", a->samples, "frames sampled from --video for the median")
-                    ->check(CLI::Range(3, 200))
+                sub.add_option("--samples", a->samples, "frames sampled from --video for the median (as animate)")
+                    ->check(CLI::Range(2, 200))
                     ->capture_default_str();
                 return [a, &ctx]() { return runSegment(*a, ctx); };
               });

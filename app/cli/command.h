@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "sketchanim/core/stage.h"
+
 namespace sketchanim::app {
 
 /// What every command may use: verbosity and progress/warning output on stderr.
@@ -19,6 +21,9 @@ struct Context {
   /// Progress of a long stage, drawn on one line when stderr is a terminal
   /// (or printed every 10% with --verbose); silent otherwise.
   void progress(const std::string& stage, double fraction);
+  /// The same for a pipeline stage: its name goes to --progress-file, its
+  /// label to the terminal.
+  void progress(Stage stage, double fraction);
   /// Ends a progress line (if any) so the next message starts clean.
   void endProgress();
   /// Informational line, shown with --verbose or on a terminal.
@@ -32,6 +37,7 @@ struct Context {
   ~Context();
 
  private:
+  void report(const std::string& name, const std::string& label, double fraction);
   bool progressOpen_ = false;
   int lastTenth_ = -1;
   std::FILE* progressOut_ = nullptr;

@@ -25,7 +25,13 @@ Context::~Context() {
   if (progressOut_) std::fclose(progressOut_);
 }
 
-void Context::progress(const std::string& stage, double fraction) {
+void Context::progress(const std::string& stage, double fraction) { report(stage, stage, fraction); }
+
+void Context::progress(Stage stage, double fraction) {
+  report(std::string(stageName(stage)), std::string(stageLabel(stage)), fraction);
+}
+
+void Context::report(const std::string& stage, const std::string& label, double fraction) {
   fraction = std::clamp(fraction, 0.0, 1.0);
   if (!progressFile.empty()) {
     if (!progressOut_) progressOut_ = std::fopen(progressFile.c_str(), "a");
@@ -41,13 +47,13 @@ void Context::progress(const std::string& stage, double fraction) {
   }
   if (stderrIsTty) {
     int pct = static_cast<int>(fraction * 100.0 + 0.5);
-    std::fprintf(stderr, "\r%-24s %3d%%", stage.c_str(), pct);
+    std::fprintf(stderr, "\r%-24s %3d%%", label.c_str(), pct);
     std::fflush(stderr);
     progressOpen_ = true;
   } else if (verbose) {
     int tenth = static_cast<int>(fraction * 10.0);
     if (tenth != lastTenth_) {
-      std::fprintf(stderr, "%s %d%%\n", stage.c_str(), tenth * 10);
+      std::fprintf(stderr, "%s %d%%\n", label.c_str(), tenth * 10);
       lastTenth_ = tenth;
     }
   }

@@ -10,6 +10,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "sketchanim/core/stage.h"
 #include "studio/studio_sniff.h"
 #include "studio/studio_state.h"
 #include "studio/web_assets.h"
@@ -269,6 +270,13 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
       return httplib::Server::HandlerResponse::Handled;
     });
   }
+
+  // ---- the pipeline's stage vocabulary (the job's "stages" use these names)
+  svr.Get("/api/stages", guarded([](const Request&, Response& res) {
+            nlohmann::json list = nlohmann::json::array();
+            for (Stage st : kStages) list.push_back({{"name", stageName(st)}, {"label", stageLabel(st)}});
+            sendJson(res, 200, list);
+          }));
 
   // ---- projects
   svr.Post("/api/projects", guardedReader([s](const Request&, Response& res, const ContentReader& r) {

@@ -340,9 +340,13 @@ bool VideoReader::read(cv::Mat& bgr) { return impl_->read(bgr); }
 int VideoReader::position() const { return impl_->pos; }
 void VideoReader::rewind() { impl_->rewind(); }
 
-cv::Mat readFirstFrame(const std::string& path) {
+bool isStillImagePath(const std::string& path) {
   std::error_code ec;
-  if (!fs::is_directory(path, ec) && isImageExt(lowerExt(path))) {
+  return !fs::is_directory(path, ec) && isImageExt(lowerExt(path));
+}
+
+cv::Mat readFirstFrame(const std::string& path) {
+  if (isStillImagePath(path)) {
     LoadedImage img = loadImage(path);
     cv::Mat bgr;
     bgraToBgrOverWhite(img.bgra, bgr);

@@ -90,6 +90,10 @@ class VideoReader {
 /// (PNG/JPEG/WebP/BMP), returned as BGR composited over white.
 cv::Mat readFirstFrame(const std::string& path);
 
+/// Whether readFirstFrame takes `path` as a still image (by its extension:
+/// PNG/JPEG/WebP/BMP, not a folder) rather than as a video.
+bool isStillImagePath(const std::string& path);
+
 /// Output format from the path: ".mp4", ".gif", ".webm" (any case), or (no
 /// extension / existing directory) a PNG sequence folder.
 enum class VideoFormat { Mp4, Gif, WebM, PngSequence };

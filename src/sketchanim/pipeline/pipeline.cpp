@@ -43,7 +43,7 @@ using Src = PipelineInputError::Input;
 
 class StageTimer {
  public:
-  StageTimer(std::vector<StageTiming>& out, std::string stage) : out_(out), stage_(std::move(stage)) {}
+  StageTimer(std::vector<StageTiming>& out, Stage stage) : out_(out), stage_(stage) {}
   ~StageTimer() { stop(); }
   void stop() {
     if (done_) return;
@@ -53,15 +53,10 @@ class StageTimer {
 
  private:
   std::vector<StageTiming>& out_;
-  std::string stage_;
+  Stage stage_;
   Clock::time_point start_ = Clock::now();
   bool done_ = false;
 };
-
-double boneAngle(const Eigen::MatrixX2d& J, int a, int b) {
-  Eigen::Vector2d d = J.row(b) - J.row(a);
-  return std::atan2(d.y(), d.x());
-}
 
 /// A stage's numbers must be finite before they are used or written: a NaN or
 /// an infinity means a degenerate input the stage did not handle (or a bug),
@@ -70,24 +65,6 @@ void requireFinite(bool finite, const std::string& what) {
   if (!finite)
     throw std::runtime_error("numerical failure: " + what +
                              " has values that are not finite numbers (a degenerate skeleton or drawing?)");
-}
-
-// Sampled frames for the still-camera background model: frame0 (already
-// read; the video is positioned after it) and every step-th frame after it.
-// Leaves the video positioned after frame 0 again.
-std::vector<cv::Mat> sampleFrames(FrameSource& video, const cv::Mat& frame0, int count) {
-  std::vector<cv::Mat> out;
-  int n = video.frameCount();
-  if (count <= 1 || n <= 2) return out;
-  int step = std::max(1, n / count);
-  out.push_back(frame0.clone());
-  cv::Mat f;
-  // Stops after the last sample: the rest of the video is not decoded.
-  for (int i = 1; static_cast<int>(out.size()) < count && video.read(f); ++i)
-    if (i % step == 0) out.push_back(f.clone());
-  video.rewind();
-  video.read(f);  // frame 0 again
-  return out;
 }
 
 // Renders the odd frames 1, 3, 5, ... of a sequence on its own thread, at most
@@ -165,328 +142,435 @@ Eigen::MatrixX2d poseAt(const std::vector<Eigen::MatrixX2d>& poses, double t) {
 
 }  // namespace
 
-PipelineResult animate(const PipelineInput& input, FrameSource& video, const PipelineOptions& options,
-                       const BeginFn& begin, const FrameSink& sink, const ProgressFn& progressFn) {
-  auto progress = [&](const std::string& stage, double f) {
-    if (progressFn) progressFn(stage, f);
-  };
-  const auto runStart = Clock::now();
-  PipelineResult r;
-  if (input.sketch.empty() || input.sketch.type() != CV_8UC4) throw PipelineInputError(Src::Sketch, "the sketch is empty");
-  if (std::string p = skeletonProblem(input.videoSkeleton); !p.empty()) throw PipelineInputError(Src::Skeleton, p);
-  for (const auto& w : skeletonWarnings(input.videoSkeleton)) r.warnings.push_back("skeleton: " + w);
+std::vector<cv::Mat> sampleBackgroundFrames(FrameSource& video, const cv::Mat& frame0, int count) {
+  std::vector<cv::Mat> out;
+  int n = video.frameCount();
+  if (count <= 1 || n <= 2) return out;
+  int step = std::max(1, n / count);
+  out.push_back(frame0.clone());
+  cv::Mat f;
+  // Stops after the last sample: the rest of the video is not decoded.
+  for (int i = 1; static_cast<int>(out.size()) < count && video.read(f); ++i)
+    if (i % step == 0) out.push_back(f.clone());
+  video.rewind();
+  video.read(f);  // frame 0 again
+  return out;
+}
 
-  // Frame 0.
+SegmentedShape segmentSketchInput(const cv::Mat& sketchBgra, bool hasAlpha, const cv::Mat& userMask) {
+  SegmentedShape out;
+  if (!userMask.empty()) {
+    out.mask = userMask > 127;
+    out.method = "user";
+  } else {
+    SegmentResult s = segmentSketch(sketchBgra, hasAlpha);
+    if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Sketch, "no drawing found: " + s.message);
+    out.mask = s.mask;
+    out.method = s.method;
+    for (auto& w : s.warnings) out.warnings.push_back("sketch: " + w);
+  }
+  ContourResult c = traceBoundary(out.mask);
+  if (c.status != ContourStatus::Ok) throw PipelineInputError(Src::Sketch, "the drawing has no usable outline: " + c.message);
+  out.boundary = c.polygon;
+  return out;
+}
+
+SegmentedShape segmentFrameInput(const cv::Mat& frame0, const Skeleton& videoSkeleton, const cv::Mat& userMask,
+                                 FrameSource* video, const PipelineOptions& options) {
+  SegmentedShape out;
+  if (!userMask.empty()) {
+    out.mask = userMask > 127;
+    out.method = "user";
+  } else {
+    std::vector<cv::Mat> samples;
+    if (video && options.backgroundSamples > 0) samples = sampleBackgroundFrames(*video, frame0, options.backgroundSamples);
+    SegmentResult s = segmentFrame(frame0, videoSkeleton, samples, options.frameSegment);
+    if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Video, "no character found on the first frame: " + s.message);
+    out.mask = s.mask;
+    out.method = s.method;
+    for (auto& w : s.warnings) out.warnings.push_back("video frame: " + w);
+  }
+  ContourResult c = traceBoundary(out.mask);
+  if (c.status != ContourStatus::Ok)
+    throw PipelineInputError(Src::Video, "the character on the first frame has no usable outline: " + c.message);
+  out.boundary = c.polygon;
+  return out;
+}
+
+MappedSkeletons mapInputs(const Skeleton& videoSkeleton, const std::optional<Skeleton>& sketchSkeleton,
+                          const Eigen::MatrixX2d& videoBoundary, const Eigen::MatrixX2d& sketchBoundary,
+                          cv::Size sketchSize, const PipelineOptions& options) {
+  MappedSkeletons out;
+  out.root = chooseRoot(videoSkeleton);
+  const TreeOrder order = bfsOrder(videoSkeleton, out.root);
+  if (sketchSkeleton) {
+    const Skeleton& ks = *sketchSkeleton;
+    if (ks.jointCount() != videoSkeleton.jointCount() || ks.bones != videoSkeleton.bones)
+      throw PipelineInputError(Src::SketchSkeleton, "does not have the video skeleton's joints and bones");
+    out.rest = ks;
+    out.posed = ks;
+    out.posed.joints = matchPose(ks.joints, videoSkeleton.joints, videoSkeleton, order);
+  } else {
+    out.mapping = mapSkeletonToSketch(videoSkeleton, videoBoundary, sketchBoundary, options.mapping);
+    if (out.mapping.status == MappingStatus::Failed)
+      throw PipelineInputError(Src::Sketch, "the skeleton could not be mapped onto the drawing: " + out.mapping.message);
+    for (auto& w : out.mapping.warnings) out.warnings.push_back("mapping: " + w);
+    out.rest = out.mapping.mapped;
+    out.posed = out.mapping.poseMatched;
+  }
+  for (Skeleton* k : {&out.rest, &out.posed}) {
+    k->imageWidth = sketchSize.width;
+    k->imageHeight = sketchSize.height;
+  }
+  requireFinite(out.rest.joints.allFinite() && out.posed.joints.allFinite(), "the sketch skeleton");
+  return out;
+}
+
+PipelineOptions PipelineOptions::best() { return PipelineOptions{}; }
+
+PipelineOptions PipelineOptions::fast() {
+  PipelineOptions o;
+  o.track.mode = TrackerMode::Fast;
+  // Frame 0 segmented at a lower working size: half GrabCut's time, the same
+  // mean IoU on the synthetic frames (see FrameSegmentOptions::maxSide).
+  o.frameSegment.maxSide = 256;
+  return o;
+}
+
+PipelineOptions PipelineOptions::preset(const std::string& name) {
+  if (name == "best") return best();
+  if (name == "fast") return fast();
+  throw std::invalid_argument("unknown preset '" + name + "' (best or fast)");
+}
+
+namespace {
+
+// The run's shared state: the result being filled, the options, the progress
+// callback and whether stages may overlap on a second thread.
+struct Run {
+  const PipelineInput& input;
+  const PipelineOptions& options;
+  const ProgressFn& progressFn;
+  PipelineResult r;
+  bool parallel = false;
+  TreeOrder order;
+
+  void progress(Stage s, double f) const {
+    if (progressFn) progressFn(s, f);
+  }
+};
+
+void checkInputs(Run& run) {
+  const PipelineInput& in = run.input;
+  if (in.sketch.empty() || in.sketch.type() != CV_8UC4) throw PipelineInputError(Src::Sketch, "the sketch is empty");
+  if (std::string p = skeletonProblem(in.videoSkeleton); !p.empty()) throw PipelineInputError(Src::Skeleton, p);
+  for (const auto& w : skeletonWarnings(in.videoSkeleton)) run.r.warnings.push_back("skeleton: " + w);
+}
+
+cv::Mat readFrame0(const Run& run, FrameSource& video) {
   cv::Mat frame0;
   if (!video.read(frame0) || frame0.empty()) throw PipelineInputError(Src::Video, "the video has no frames");
-  if (std::string p = jointOutsideImage(input.videoSkeleton, frame0.cols, frame0.rows); !p.empty())
+  if (std::string p = jointOutsideImage(run.input.videoSkeleton, frame0.cols, frame0.rows); !p.empty())
     throw PipelineInputError(Src::Skeleton, p + " of the video frame");
+  return frame0;
+}
 
-  // 1. Sketch segmentation and boundary (on a second thread while the frame is segmented).
-  struct SketchSide {
-    cv::Mat mask;
-    std::string method;
-    Eigen::MatrixX2d boundary;
-    std::vector<std::string> warnings;
+// Stages 1-2: the sketch is segmented on a second thread while frame 0 is.
+void segmentInputs(Run& run, FrameSource& video, const cv::Mat& frame0) {
+  const PipelineInput& in = run.input;
+  struct Timed {
+    SegmentedShape shape;
     double ms = 0;
   };
-  auto segmentSketchSide = [&input]() {
-    auto start = Clock::now();
-    SketchSide out;
-    if (!input.sketchMask.empty()) {
-      out.mask = input.sketchMask > 127;
-      out.method = "user";
-    } else {
-      SegmentResult s = segmentSketch(input.sketch, input.sketchHasAlpha);
-      if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Sketch, "no drawing found: " + s.message);
-      out.mask = s.mask;
-      out.method = s.method;
-      for (auto& w : s.warnings) out.warnings.push_back("sketch: " + w);
-    }
-    ContourResult c = traceBoundary(out.mask);
-    if (c.status != ContourStatus::Ok) throw PipelineInputError(Src::Sketch, "the drawing has no usable outline: " + c.message);
-    out.boundary = c.polygon;
-    out.ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-    return out;
-  };
-  const bool parallel = options.threads >= 2;
-  progress("segment", 0);
-  std::future<SketchSide> sketchSide = std::async(parallel ? std::launch::async : std::launch::deferred, segmentSketchSide);
-
-  // 2. Frame segmentation and boundary (needed for mapping and for the tracker's points).
-  {
-    StageTimer t(r.timings, "segment_frame");
-    if (!input.videoMask.empty()) {
-      r.frameMask = input.videoMask > 127;
-      r.frameMaskMethod = "user";
-    } else {
-      std::vector<cv::Mat> samples;
-      if (options.backgroundSamples > 0) {
-        samples = sampleFrames(video, frame0, options.backgroundSamples);
-      }
-      SegmentResult s = segmentFrame(frame0, input.videoSkeleton, samples, options.frameSegment);
-      if (s.status != SegmentStatus::Ok) throw PipelineInputError(Src::Video, "no character found on the first frame: " + s.message);
-      r.frameMask = s.mask;
-      r.frameMaskMethod = s.method;
-      for (auto& w : s.warnings) r.warnings.push_back("video frame: " + w);
-    }
-    ContourResult c = traceBoundary(r.frameMask);
-    if (c.status != ContourStatus::Ok)
-      throw PipelineInputError(Src::Video, "the character on the first frame has no usable outline: " + c.message);
-    r.videoBoundary = c.polygon;
-  }
-
-  {
-    SketchSide side = sketchSide.get();
-    r.timings.push_back({"segment_sketch", side.ms});
-    r.sketchMask = std::move(side.mask);
-    r.sketchMaskMethod = std::move(side.method);
-    r.sketchBoundary = std::move(side.boundary);
-    r.warnings.insert(r.warnings.begin(), side.warnings.begin(), side.warnings.end());
-  }
-
-  // 3-5, 7-8. Skeleton mapping and pose matching.
-  r.root = chooseRoot(input.videoSkeleton);
-  TreeOrder order = bfsOrder(input.videoSkeleton, r.root);
-  {
-    StageTimer t(r.timings, "map");
-    progress("map skeleton", 0);
-    if (input.sketchSkeleton) {
-      const Skeleton& ks = *input.sketchSkeleton;
-      if (ks.jointCount() != input.videoSkeleton.jointCount() || ks.bones != input.videoSkeleton.bones)
-        throw PipelineInputError(Src::SketchSkeleton, "does not have the video skeleton's joints and bones");
-      r.restSkeleton = ks;
-      r.sketchSkeleton = ks;
-      r.sketchSkeleton.joints = matchPose(ks.joints, input.videoSkeleton.joints, input.videoSkeleton, order);
-    } else {
-      r.mapping = mapSkeletonToSketch(input.videoSkeleton, r.videoBoundary, r.sketchBoundary, options.mapping);
-      if (r.mapping.status == MappingStatus::Failed)
-        throw PipelineInputError(Src::Sketch, "the skeleton could not be mapped onto the drawing: " + r.mapping.message);
-      for (auto& w : r.mapping.warnings) r.warnings.push_back("mapping: " + w);
-      r.restSkeleton = r.mapping.mapped;
-      r.sketchSkeleton = r.mapping.poseMatched;
-    }
-    for (Skeleton* k : {&r.restSkeleton, &r.sketchSkeleton}) {
-      k->imageWidth = input.sketch.cols;
-      k->imageHeight = input.sketch.rows;
-    }
-    requireFinite(r.restSkeleton.joints.allFinite() && r.sketchSkeleton.joints.allFinite(), "the sketch skeleton");
-  }
-
-  // 11-12. Mesh and weights: they need only the rest skeleton, so they are
-  // built on a second thread while the video is tracked.
-  struct Rig {
-    MeshResult meshInfo;
-    BbwResult weights;
-    double meshMs = 0, weightsMs = 0;
-  };
-  auto buildRig = [&r, &options]() {
-    Rig out;
-    auto start = Clock::now();
-    out.meshInfo = buildMesh(r.sketchBoundary, r.restSkeleton, options.mesh);
-    if (out.meshInfo.status == MeshResult::Status::Error)
-      throw PipelineInputError(Src::Sketch, "the drawing could not be meshed: " + out.meshInfo.message);
-    auto mid = Clock::now();
-    out.meshMs = std::chrono::duration<double, std::milli>(mid - start).count();
-    const Mesh& mesh = out.meshInfo.mesh;
-    out.weights = boundedBiharmonicWeights(mesh.V, mesh.F, r.restSkeleton.joints, r.restSkeleton.bones, options.bbw);
-    if (out.weights.status == BbwStatus::Error)
-      throw PipelineInputError(Src::Sketch, "skinning weights failed: " + out.weights.message);
-    out.weightsMs = std::chrono::duration<double, std::milli>(Clock::now() - mid).count();
-    return out;
-  };
-  std::future<Rig> rig = std::async(parallel ? std::launch::async : std::launch::deferred, buildRig);
-
-  // 6. Tracking, streamed frame by frame.
-  {
-    StageTimer t(r.timings, "track");
-    SkeletonTracker tracker(input.videoSkeleton, frame0, r.frameMask, options.track);
-    r.tracks.width = frame0.cols;
-    r.tracks.height = frame0.rows;
-    r.tracks.fps = video.fps() > 0 ? video.fps() : 24.0;
-    r.tracks.joints = input.videoSkeleton.names;
-    TrackStep first = tracker.first();
-    r.tracks.positions.push_back(first.positions);
-    r.tracks.visible.push_back(first.visible);
-    int expected = std::max(1, video.frameCount());
-    cv::Mat frame;
-    while (video.read(frame)) {
-      if (frame.size() != frame0.size())
-        throw PipelineInputError(Src::Video, "frame " + std::to_string(r.tracks.frameCount()) + " has another size than frame 0");
-      TrackStep s = tracker.step(frame);
-      requireFinite(s.positions.allFinite(), "the tracks of frame " + std::to_string(r.tracks.frameCount()));
-      r.tracks.positions.push_back(s.positions);
-      r.tracks.visible.push_back(s.visible);
-      progress("track", std::min(1.0, r.tracks.frameCount() / static_cast<double>(expected)));
-    }
-    progress("track", 1);
-  }
-  const int videoFrames = r.tracks.frameCount();
-
-  // 9. Motion transfer.
-  std::vector<Eigen::MatrixX2d> motion;
-  {
-    StageTimer t(r.timings, "motion");
-    MotionResult m = transferMotion(r.sketchSkeleton.joints, r.tracks.positions, input.videoSkeleton, order,
-                                    options.motion);
-    motion = std::move(m.frames);
-    for (const auto& pose : motion) requireFinite(pose.allFinite(), "the transferred motion");
-    if (m.clampedEdges > 0)
-      r.warnings.push_back("motion: " + std::to_string(m.clampedEdges) + " bone lengths clamped");
-  }
-
-  {
-    progress("mesh and weights", 0);
-    Rig done = rig.get();
-    r.timings.push_back({"mesh", done.meshMs});
-    r.timings.push_back({"weights", done.weightsMs});
-    r.meshInfo = std::move(done.meshInfo);
-    if (r.meshInfo.status == MeshResult::Status::Warning) r.warnings.push_back("mesh: " + r.meshInfo.message);
-    r.mesh = r.meshInfo.mesh;
-    r.bbwStatus = done.weights.status;
-    if (done.weights.status == BbwStatus::MaxIterations) r.warnings.push_back("weights: " + done.weights.message);
-    r.weights = std::move(done.weights.W);
-    requireFinite(r.mesh.V.allFinite(), "the mesh");
-    requireFinite(r.weights.allFinite(), "the skinning weights");
-  }
-
-  // 10. Depth order.
-  {
-    StageTimer t(r.timings, "depth");
-    std::vector<bool> hidden = everHiddenJoints(r.tracks.visible, input.videoSkeleton.jointCount());
-    std::vector<std::optional<double>> overrides = input.videoSkeleton.depth;
-    if (input.sketchSkeleton && !input.sketchSkeleton->depth.empty()) overrides = input.sketchSkeleton->depth;
-    r.jointDepth = jointDepth(order, hidden, overrides);
-    Eigen::VectorXd bz = boneDepth(input.videoSkeleton, order, r.jointDepth);
-    r.vertexDepth = vertexDepth(r.weights, bz);
-    requireFinite(r.vertexDepth.allFinite(), "the depth order");
-    // Joints hidden for more than half the clip: one warning each, or one
-    // summary line when there are many (a 500-joint skeleton).
-    std::vector<std::string> longHidden;
-    for (int j = 0; j < input.videoSkeleton.jointCount(); ++j) {
-      int hiddenFrames = 0;
-      for (int f = 0; f < videoFrames; ++f) hiddenFrames += r.tracks.visible[f][j] ? 0 : 1;
-      if (hiddenFrames * 2 > videoFrames)
-        longHidden.push_back("joint " + std::to_string(j) + " (" + input.videoSkeleton.names[j] + ") is hidden in " +
-                             std::to_string(hiddenFrames) + " of " + std::to_string(videoFrames) + " frames");
-    }
-    constexpr std::size_t kMaxListed = 6;
-    if (longHidden.size() <= kMaxListed) {
-      r.warnings.insert(r.warnings.end(), longHidden.begin(), longHidden.end());
-    } else {
-      r.warnings.push_back(std::to_string(longHidden.size()) + " of " +
-                           std::to_string(input.videoSkeleton.jointCount()) +
-                           " joints are hidden in more than half of the frames, e.g. " + longHidden.front());
-    }
-  }
-
-  // Output timing: resample the motion when another fps is asked for.
-  r.outputFps = options.fps > 0 ? options.fps : r.tracks.fps;
-  {
-    double duration = videoFrames / r.tracks.fps;
-    r.outputFrames = options.fps > 0 ? std::max(1, static_cast<int>(std::lround(duration * r.outputFps))) : videoFrames;
-    r.sketchPoses.reserve(r.outputFrames);
-    for (int k = 0; k < r.outputFrames; ++k) {
-      double t = options.fps > 0 ? k * r.tracks.fps / r.outputFps : k;
-      r.sketchPoses.push_back(poseAt(motion, t));
-    }
-  }
-
-  // 13. Skinning of every output frame (cheap; keeps only what framing needs).
-  LbsDeformer lbs(r.mesh.V, r.weights);
-  const Eigen::MatrixX2i& bones = r.sketchSkeleton.bones;
-  auto deformFrame = [&](int k, Eigen::MatrixX2d& V) {
-    auto T = boneTransforms(r.restSkeleton.joints, r.sketchPoses[k], bones, order, options.boneScale);
-    lbs.deform(T, V);
-  };
-  Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
-  {
-    StageTimer t(r.timings, "skin");
-    Eigen::MatrixX2d V;
-    const int nf = static_cast<int>(r.mesh.F.rows());
-    const Eigen::VectorXd restArea = triangleSignedAreas(r.mesh.V, r.mesh.F);
-    double angleSum = 0;
-    long angleCount = 0;
-    r.flippedTriangles.assign(r.outputFrames, 0);
-    for (int k = 0; k < r.outputFrames; ++k) {
-      deformFrame(k, V);
-      requireFinite(V.allFinite(), "the skinned mesh of frame " + std::to_string(k));
-      lo = lo.cwiseMin(V.colwise().minCoeff().transpose());
-      hi = hi.cwiseMax(V.colwise().maxCoeff().transpose());
-      const Eigen::VectorXd area = triangleSignedAreas(V, r.mesh.F);
-      for (int f = 0; f < nf; ++f) {
-        double a = area(f);
-        if ((a > 0) != (restArea[f] > 0)) ++r.flippedTriangles[k];
-        if (restArea[f] != 0) r.maxTriangleAreaRatio = std::max(r.maxTriangleAreaRatio, std::abs(a / restArea[f]));
-      }
-    }
-    // Bone-angle agreement between the sketch and video skeletons (same clock).
-    for (int f = 0; f < videoFrames; ++f)
-      for (int b = 0; b < bones.rows(); ++b) {
-        double d = boneAngle(motion[f], bones(b, 0), bones(b, 1)) -
-                   boneAngle(r.tracks.positions[f], bones(b, 0), bones(b, 1));
-        d = std::remainder(d, 2 * M_PI);
-        if ((r.tracks.positions[f].row(bones(b, 0)) - r.tracks.positions[f].row(bones(b, 1))).norm() > 1e-6) {
-          angleSum += std::abs(d);
-          ++angleCount;
-        }
-      }
-    r.meanBoneAngleErrorDeg = angleCount ? angleSum / angleCount * 180.0 / M_PI : 0.0;
-  }
-
-  // Framing: the sketch's aspect, the whole animation inside with a margin.
-  {
-    const int sw = input.sketch.cols, sh = input.sketch.rows;
-    int longest = options.size > 0 ? options.size : std::min(1024, std::max(sw, sh));
-    double aspect = static_cast<double>(sw) / sh;
-    r.outputWidth = aspect >= 1 ? longest : std::max(2, static_cast<int>(std::lround(longest * aspect)));
-    r.outputHeight = aspect >= 1 ? std::max(2, static_cast<int>(std::lround(longest / aspect))) : longest;
-    Eigen::Vector2d size = (hi - lo).cwiseMax(Eigen::Vector2d(1, 1));
-    Eigen::Vector2d centre = 0.5 * (lo + hi);
-    double scale = std::min(r.outputWidth / (size.x() * (1 + 2 * options.margin)),
-                            r.outputHeight / (size.y() * (1 + 2 * options.margin)));
-    r.view << scale, 0, r.outputWidth * 0.5 - scale * centre.x(), 0, scale, r.outputHeight * 0.5 - scale * centre.y();
-  }
-
-  // 14. Render and hand each frame to the sink (no sink: nothing to render).
-  if (sink) {
-    StageTimer t(r.timings, "render");
-    if (begin) begin(r.outputWidth, r.outputHeight, r.outputFps);
-    // Paper outside the silhouette but inside a boundary triangle stays see-through:
-    // the texture's alpha is limited by the (slightly softened) sketch mask.
-    RenderTexture texture = prepareTexture(maskedTexture(input.sketch, r.sketchMask));
-    RenderOptions ro;
-    ro.width = r.outputWidth;
-    ro.height = r.outputHeight;
-    ro.view = r.view;
-    ro.transparent = options.transparent;
-    ro.backgroundColor = options.background;
-    ro.samples = options.renderSamples;
-    if (!options.backgroundImage.empty())
-      cv::resize(options.backgroundImage, ro.backgroundImage, cv::Size(r.outputWidth, r.outputHeight), 0, 0,
-                 cv::INTER_AREA);
-    auto renderFrame = [&](MeshRenderer& renderer, Eigen::MatrixX2d& V, int k) {
-      deformFrame(k, V);
-      return renderer.render(V, r.mesh.F, r.mesh.V, r.vertexDepth, texture, ro);
-    };
-    // With two threads a helper renders the odd frames (at most two ahead of
-    // the sink); this thread renders the even ones and hands all frames to
-    // the sink in order. Frames are rendered independently: same pixels.
-    OddFrameWorker helper;
-    if (parallel && r.outputFrames > 1)
-      helper.start(r.outputFrames, [&](MeshRenderer& renderer, Eigen::MatrixX2d& V, int k) {
-        return renderFrame(renderer, V, k);
+  run.progress(Stage::SegmentSketch, 0);
+  std::future<Timed> sketchSide =
+      std::async(run.parallel ? std::launch::async : std::launch::deferred, [&in] {
+        auto start = Clock::now();
+        Timed t{segmentSketchInput(in.sketch, in.sketchHasAlpha, in.sketchMask)};
+        t.ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+        return t;
       });
-    MeshRenderer renderer;
-    Eigen::MatrixX2d V;
-    for (int k = 0; k < r.outputFrames; ++k) {
-      cv::Mat frame = helper.running() && k % 2 == 1 ? helper.take(k) : renderFrame(renderer, V, k);
-      sink(frame, k);
-      progress("render", (k + 1) / static_cast<double>(r.outputFrames));
-    }
+  run.progress(Stage::SegmentFrame, 0);
+  {
+    StageTimer t(run.r.timings, Stage::SegmentFrame);
+    SegmentedShape frame = segmentFrameInput(frame0, in.videoSkeleton, in.videoMask, &video, run.options);
+    run.r.frameMask = std::move(frame.mask);
+    run.r.frameMaskMethod = std::move(frame.method);
+    run.r.videoBoundary = std::move(frame.boundary);
+    run.r.warnings.insert(run.r.warnings.end(), frame.warnings.begin(), frame.warnings.end());
   }
-  r.totalMs = std::chrono::duration<double, std::milli>(Clock::now() - runStart).count();
-  return r;
+  Timed sketch = sketchSide.get();
+  run.r.timings.push_back({Stage::SegmentSketch, sketch.ms});
+  run.r.sketchMask = std::move(sketch.shape.mask);
+  run.r.sketchMaskMethod = std::move(sketch.shape.method);
+  run.r.sketchBoundary = std::move(sketch.shape.boundary);
+  run.r.warnings.insert(run.r.warnings.begin(), sketch.shape.warnings.begin(), sketch.shape.warnings.end());
+}
+
+// Stages 3-5, 7-8: the skeleton mapped onto the sketch and pose-matched.
+void mapSkeleton(Run& run) {
+  StageTimer t(run.r.timings, Stage::Map);
+  run.progress(Stage::Map, 0);
+  MappedSkeletons m = mapInputs(run.input.videoSkeleton, run.input.sketchSkeleton, run.r.videoBoundary,
+                                run.r.sketchBoundary, run.input.sketch.size(), run.options);
+  run.r.root = m.root;
+  run.order = bfsOrder(run.input.videoSkeleton, m.root);
+  run.r.mapping = std::move(m.mapping);
+  run.r.restSkeleton = std::move(m.rest);
+  run.r.sketchSkeleton = std::move(m.posed);
+  run.r.warnings.insert(run.r.warnings.end(), m.warnings.begin(), m.warnings.end());
+}
+
+// Stages 11-12: they need only the rest skeleton, so they are built on a
+// second thread while the video is tracked.
+struct Rig {
+  MeshResult meshInfo;
+  BbwResult weights;
+  double meshMs = 0, weightsMs = 0;
+};
+
+std::future<Rig> startRig(const Run& run) {
+  return std::async(run.parallel ? std::launch::async : std::launch::deferred,
+                    [&boundary = run.r.sketchBoundary, &rest = run.r.restSkeleton, &options = run.options] {
+                      Rig out;
+                      auto start = Clock::now();
+                      out.meshInfo = buildMesh(boundary, rest, options.mesh);
+                      if (out.meshInfo.status == MeshResult::Status::Error)
+                        throw PipelineInputError(Src::Sketch, "the drawing could not be meshed: " + out.meshInfo.message);
+                      auto mid = Clock::now();
+                      out.meshMs = std::chrono::duration<double, std::milli>(mid - start).count();
+                      const Mesh& mesh = out.meshInfo.mesh;
+                      out.weights = boundedBiharmonicWeights(mesh.V, mesh.F, rest.joints, rest.bones, options.bbw);
+                      if (out.weights.status == BbwStatus::Error)
+                        throw PipelineInputError(Src::Sketch, "skinning weights failed: " + out.weights.message);
+                      out.weightsMs = std::chrono::duration<double, std::milli>(Clock::now() - mid).count();
+                      return out;
+                    });
+}
+
+void finishRig(Run& run, std::future<Rig>& rig) {
+  PipelineResult& r = run.r;
+  run.progress(Stage::Mesh, 0);
+  Rig done = rig.get();
+  run.progress(Stage::Weights, 0);
+  r.timings.push_back({Stage::Mesh, done.meshMs});
+  r.timings.push_back({Stage::Weights, done.weightsMs});
+  r.meshInfo = std::move(done.meshInfo);
+  if (r.meshInfo.status == MeshResult::Status::Warning) r.warnings.push_back("mesh: " + r.meshInfo.message);
+  r.mesh = r.meshInfo.mesh;
+  r.bbwStatus = done.weights.status;
+  if (done.weights.status == BbwStatus::MaxIterations) r.warnings.push_back("weights: " + done.weights.message);
+  r.weights = std::move(done.weights.W);
+  requireFinite(r.mesh.V.allFinite(), "the mesh");
+  requireFinite(r.weights.allFinite(), "the skinning weights");
+}
+
+// Stage 6: the video's skeleton tracked, streamed frame by frame.
+void trackVideo(Run& run, FrameSource& video, const cv::Mat& frame0) {
+  PipelineResult& r = run.r;
+  const Skeleton& skeleton = run.input.videoSkeleton;
+  StageTimer t(r.timings, Stage::Track);
+  SkeletonTracker tracker(skeleton, frame0, r.frameMask, run.options.track);
+  r.tracks.width = frame0.cols;
+  r.tracks.height = frame0.rows;
+  r.tracks.fps = video.fps() > 0 ? video.fps() : 24.0;
+  r.tracks.joints = skeleton.names;
+  TrackStep first = tracker.first();
+  r.tracks.positions.push_back(first.positions);
+  r.tracks.visible.push_back(first.visible);
+  int expected = std::max(1, video.frameCount());
+  cv::Mat frame;
+  while (video.read(frame)) {
+    if (frame.size() != frame0.size())
+      throw PipelineInputError(Src::Video, "frame " + std::to_string(r.tracks.frameCount()) + " has another size than frame 0");
+    TrackStep s = tracker.step(frame);
+    requireFinite(s.positions.allFinite(), "the tracks of frame " + std::to_string(r.tracks.frameCount()));
+    r.tracks.positions.push_back(s.positions);
+    r.tracks.visible.push_back(s.visible);
+    run.progress(Stage::Track, std::min(1.0, r.tracks.frameCount() / static_cast<double>(expected)));
+  }
+  run.progress(Stage::Track, 1);
+}
+
+// Stage 9: the sketch skeleton moved as the video's (Eq. 3), per video frame.
+std::vector<Eigen::MatrixX2d> transferTrackedMotion(Run& run) {
+  StageTimer t(run.r.timings, Stage::Motion);
+  run.progress(Stage::Motion, 0);
+  MotionResult m = transferMotion(run.r.sketchSkeleton.joints, run.r.tracks.positions, run.input.videoSkeleton,
+                                  run.order, run.options.motion);
+  for (const auto& pose : m.frames) requireFinite(pose.allFinite(), "the transferred motion");
+  if (m.clampedEdges > 0) run.r.warnings.push_back("motion: " + std::to_string(m.clampedEdges) + " bone lengths clamped");
+  return std::move(m.frames);
+}
+
+// Joints hidden for more than half the clip: one warning each, or one summary
+// line when there are many (a 500-joint skeleton).
+void warnLongHiddenJoints(PipelineResult& r, const Skeleton& skeleton) {
+  const int frames = r.tracks.frameCount();
+  std::vector<std::string> longHidden;
+  for (int j = 0; j < skeleton.jointCount(); ++j) {
+    int hiddenFrames = 0;
+    for (int f = 0; f < frames; ++f) hiddenFrames += r.tracks.visible[f][j] ? 0 : 1;
+    if (hiddenFrames * 2 > frames)
+      longHidden.push_back("joint " + std::to_string(j) + " (" + skeleton.names[j] + ") is hidden in " +
+                           std::to_string(hiddenFrames) + " of " + std::to_string(frames) + " frames");
+  }
+  constexpr std::size_t kMaxListed = 6;
+  if (longHidden.size() <= kMaxListed) {
+    r.warnings.insert(r.warnings.end(), longHidden.begin(), longHidden.end());
+  } else {
+    r.warnings.push_back(std::to_string(longHidden.size()) + " of " + std::to_string(skeleton.jointCount()) +
+                         " joints are hidden in more than half of the frames, e.g. " + longHidden.front());
+  }
+}
+
+// Stage 10: depth order from hop counts and occlusion, carried to the vertices.
+void orderDepth(Run& run) {
+  PipelineResult& r = run.r;
+  const Skeleton& skeleton = run.input.videoSkeleton;
+  StageTimer t(r.timings, Stage::Depth);
+  run.progress(Stage::Depth, 0);
+  std::vector<bool> hidden = everHiddenJoints(r.tracks.visible, skeleton.jointCount());
+  std::vector<std::optional<double>> overrides = skeleton.depth;
+  if (run.input.sketchSkeleton && !run.input.sketchSkeleton->depth.empty()) overrides = run.input.sketchSkeleton->depth;
+  r.jointDepth = jointDepth(run.order, hidden, overrides);
+  Eigen::VectorXd bz = boneDepth(skeleton, run.order, r.jointDepth);
+  r.vertexDepth = vertexDepth(r.weights, bz);
+  requireFinite(r.vertexDepth.allFinite(), "the depth order");
+  warnLongHiddenJoints(r, skeleton);
+}
+
+// Output timing: the motion resampled in time when another fps is asked for.
+void resampleToOutput(PipelineResult& r, const std::vector<Eigen::MatrixX2d>& motion, double fps) {
+  const int videoFrames = r.tracks.frameCount();
+  r.outputFps = fps > 0 ? fps : r.tracks.fps;
+  double duration = videoFrames / r.tracks.fps;
+  r.outputFrames = fps > 0 ? std::max(1, static_cast<int>(std::lround(duration * r.outputFps))) : videoFrames;
+  r.sketchPoses.reserve(r.outputFrames);
+  for (int k = 0; k < r.outputFrames; ++k) {
+    double t = fps > 0 ? k * r.tracks.fps / r.outputFps : k;
+    r.sketchPoses.push_back(poseAt(motion, t));
+  }
+}
+
+// The skinned mesh of output frame k (LBS with the bones' similarities).
+struct Skinner {
+  const PipelineResult& r;
+  const TreeOrder& order;
+  BoneScaleMode boneScale;
+  LbsDeformer lbs{r.mesh.V, r.weights};
+
+  void deform(int k, Eigen::MatrixX2d& V) const {
+    auto T = boneTransforms(r.restSkeleton.joints, r.sketchPoses[k], r.sketchSkeleton.bones, order, boneScale);
+    lbs.deform(T, V);
+  }
+};
+
+// Stage 13: every output frame skinned once for the quality figures and the
+// animation's bounding box (the frames are skinned again when rendered).
+void skinFrames(Run& run, const Skinner& skin, const std::vector<Eigen::MatrixX2d>& motion, Eigen::Vector2d& lo,
+                Eigen::Vector2d& hi) {
+  PipelineResult& r = run.r;
+  StageTimer t(r.timings, Stage::Skin);
+  run.progress(Stage::Skin, 0);
+  lo = Eigen::Vector2d(1e300, 1e300);
+  hi = Eigen::Vector2d(-1e300, -1e300);
+  Eigen::MatrixX2d V;
+  const Eigen::VectorXd restArea = triangleSignedAreas(r.mesh.V, r.mesh.F);
+  r.flippedTriangles.assign(r.outputFrames, 0);
+  for (int k = 0; k < r.outputFrames; ++k) {
+    skin.deform(k, V);
+    requireFinite(V.allFinite(), "the skinned mesh of frame " + std::to_string(k));
+    lo = lo.cwiseMin(V.colwise().minCoeff().transpose());
+    hi = hi.cwiseMax(V.colwise().maxCoeff().transpose());
+    r.flippedTriangles[k] = flippedTriangles(r.mesh.V, V, r.mesh.F);
+    r.maxTriangleAreaRatio = std::max(r.maxTriangleAreaRatio, maxAreaRatio(restArea, triangleSignedAreas(V, r.mesh.F)));
+  }
+  // Bone-angle agreement between the sketch and video skeletons (same clock).
+  r.meanBoneAngleErrorDeg = boneAngleErrorDegrees(motion, r.tracks.positions, r.sketchSkeleton.bones);
+}
+
+// Framing: the sketch's aspect, the whole animation inside with a margin.
+void frameOutput(PipelineResult& r, cv::Size sketch, const PipelineOptions& options, const Eigen::Vector2d& lo,
+                 const Eigen::Vector2d& hi) {
+  const int sw = sketch.width, sh = sketch.height;
+  int longest = options.size > 0 ? options.size : std::min(1024, std::max(sw, sh));
+  double aspect = static_cast<double>(sw) / sh;
+  r.outputWidth = aspect >= 1 ? longest : std::max(2, static_cast<int>(std::lround(longest * aspect)));
+  r.outputHeight = aspect >= 1 ? std::max(2, static_cast<int>(std::lround(longest / aspect))) : longest;
+  Eigen::Vector2d size = (hi - lo).cwiseMax(Eigen::Vector2d(1, 1));
+  Eigen::Vector2d centre = 0.5 * (lo + hi);
+  double scale = std::min(r.outputWidth / (size.x() * (1 + 2 * options.margin)),
+                          r.outputHeight / (size.y() * (1 + 2 * options.margin)));
+  r.view << scale, 0, r.outputWidth * 0.5 - scale * centre.x(), 0, scale, r.outputHeight * 0.5 - scale * centre.y();
+}
+
+RenderOptions renderOptions(const PipelineResult& r, const PipelineOptions& options) {
+  RenderOptions ro;
+  ro.width = r.outputWidth;
+  ro.height = r.outputHeight;
+  ro.view = r.view;
+  ro.transparent = options.transparent;
+  ro.backgroundColor = options.background;
+  ro.samples = options.renderSamples;
+  if (!options.backgroundImage.empty())
+    cv::resize(options.backgroundImage, ro.backgroundImage, cv::Size(r.outputWidth, r.outputHeight), 0, 0,
+               cv::INTER_AREA);
+  return ro;
+}
+
+// Stage 14: every output frame rendered and handed to the sink in order.
+void renderFrames(Run& run, const Skinner& skin, const BeginFn& begin, const FrameSink& sink) {
+  PipelineResult& r = run.r;
+  StageTimer t(r.timings, Stage::Render);
+  if (begin) begin(r.outputWidth, r.outputHeight, r.outputFps);
+  // Paper outside the silhouette but inside a boundary triangle stays see-through:
+  // the texture's alpha is limited by the (slightly softened) sketch mask.
+  const RenderTexture texture = prepareTexture(maskedTexture(run.input.sketch, r.sketchMask));
+  const RenderOptions ro = renderOptions(r, run.options);
+  auto renderFrame = [&](MeshRenderer& renderer, Eigen::MatrixX2d& V, int k) {
+    skin.deform(k, V);
+    return renderer.render(V, r.mesh.F, r.mesh.V, r.vertexDepth, texture, ro);
+  };
+  // With two threads a helper renders the odd frames (at most two ahead of
+  // the sink); this thread renders the even ones and hands all frames to
+  // the sink in order. Frames are rendered independently: same pixels.
+  OddFrameWorker helper;
+  if (run.parallel && r.outputFrames > 1) helper.start(r.outputFrames, renderFrame);
+  MeshRenderer renderer;
+  Eigen::MatrixX2d V;
+  run.progress(Stage::Render, 0);
+  for (int k = 0; k < r.outputFrames; ++k) {
+    cv::Mat frame = helper.running() && k % 2 == 1 ? helper.take(k) : renderFrame(renderer, V, k);
+    sink(frame, k);
+    run.progress(Stage::Render, (k + 1) / static_cast<double>(r.outputFrames));
+  }
+}
+
+}  // namespace
+
+PipelineResult animate(const PipelineInput& input, FrameSource& video, const PipelineOptions& options,
+                       const BeginFn& begin, const FrameSink& sink, const ProgressFn& progress) {
+  const auto runStart = Clock::now();
+  Run run{input, options, progress};
+  run.parallel = options.threads >= 2;
+  checkInputs(run);
+  const cv::Mat frame0 = readFrame0(run, video);
+  segmentInputs(run, video, frame0);
+  mapSkeleton(run);
+  std::future<Rig> rig = startRig(run);
+  trackVideo(run, video, frame0);
+  const std::vector<Eigen::MatrixX2d> motion = transferTrackedMotion(run);
+  finishRig(run, rig);
+  orderDepth(run);
+  resampleToOutput(run.r, motion, options.fps);
+  const Skinner skin{run.r, run.order, options.boneScale};
+  Eigen::Vector2d lo, hi;
+  skinFrames(run, skin, motion, lo, hi);
+  frameOutput(run.r, input.sketch.size(), options, lo, hi);
+  if (sink) renderFrames(run, skin, begin, sink);  // no sink: nothing to render
+  run.r.totalMs = std::chrono::duration<double, std::milli>(Clock::now() - runStart).count();
+  return std::move(run.r);
 }
 
 cv::Mat maskedTexture(const cv::Mat& sketchBgra, const cv::Mat& mask) {
@@ -504,7 +588,7 @@ std::string pipelineReportJson(const PipelineResult& r) {
   json timings = json::object();
   double total = 0;
   for (const auto& t : r.timings) {
-    timings[t.stage] = t.ms;
+    timings[std::string(stageName(t.stage))] = t.ms;
     total += t.ms;
   }
   // Stages overlap when the pipeline runs on two threads: total is wall time.

@@ -26,6 +26,7 @@
 #include "sketchanim/rig/motion.h"
 #include "sketchanim/segment/segment.h"
 #include "sketchanim/core/skeleton.h"
+#include "sketchanim/core/stage.h"
 #include "sketchanim/tracking/track.h"
 #include "sketchanim/core/tracks.h"
 
@@ -104,10 +105,18 @@ struct PipelineOptions {
   /// the mesh and weights are built while the video is tracked, and output
   /// frames are rendered two at a time. The result does not depend on it.
   int threads = 2;
+
+  /// The presets every caller names (CLI, studio, benchmarks, tests):
+  /// best, the most accurate tracker (the defaults above);
+  static PipelineOptions best();
+  /// fast, the fast tracker and frame 0 segmented at a lower working size.
+  static PipelineOptions fast();
+  /// "best" or "fast"; throws std::invalid_argument for another name.
+  static PipelineOptions preset(const std::string& name);
 };
 
 struct StageTiming {
-  std::string stage;
+  Stage stage;
   double ms = 0;  ///< wall time of the stage (stages may overlap when threads = 2)
 };
 
@@ -147,8 +156,9 @@ struct PipelineResult {
   std::vector<std::string> warnings;
 };
 
-/// Called with (stage, fraction in [0,1]); may be empty.
-using ProgressFn = std::function<void(const std::string& stage, double fraction)>;
+/// Called with (stage, fraction in [0,1]) on the calling thread, each stage
+/// starting at 0 in the order of kStages' run; may be empty.
+using ProgressFn = std::function<void(Stage stage, double fraction)>;
 /// Called once the output size is known, before the first frame.
 using BeginFn = std::function<void(int width, int height, double fps)>;
 /// Receives each rendered output frame (CV_8UC4 BGRA) in order. An empty
@@ -160,6 +170,48 @@ using FrameSink = std::function<void(const cv::Mat& bgra, int index)>;
 /// outside the frame, ...
 PipelineResult animate(const PipelineInput& input, FrameSource& video, const PipelineOptions& options,
                        const BeginFn& begin, const FrameSink& sink, const ProgressFn& progress = {});
+
+/// A segmented input: its mask, how it was made, its boundary polygon.
+struct SegmentedShape {
+  cv::Mat mask;                       ///< CV_8UC1, 255 inside
+  std::string method;                 ///< "user" (a given mask) or the segmenter's method
+  Eigen::MatrixX2d boundary;          ///< #P by 2 closed polygon, evenly spaced, pixels
+  std::vector<std::string> warnings;  ///< prefixed "sketch: " or "video frame: "
+};
+
+/// Stage 1 as `animate` runs it: the drawing's mask (userMask when given,
+/// else segmentSketch) and its boundary B_s. Throws PipelineInputError(Sketch)
+/// when no drawing or no usable outline is found.
+SegmentedShape segmentSketchInput(const cv::Mat& sketchBgra, bool hasAlpha, const cv::Mat& userMask = {});
+
+/// Frames sampled for the still-camera background model of frame 0: frame0
+/// and every (frameCount / count)-th frame after it, `count` in all (none when
+/// count <= 1 or the video has at most 2 frames). `video` must be positioned
+/// after frame 0, and is left there.
+std::vector<cv::Mat> sampleBackgroundFrames(FrameSource& video, const cv::Mat& frame0, int count);
+
+/// Stage 2 as `animate` runs it: frame 0's mask (userMask when given, else
+/// segmentFrame seeded by the skeleton, with options.backgroundSamples frames
+/// of `video` for the background model when video is given) and its boundary
+/// B_v. Throws PipelineInputError(Video) when no usable character is found.
+SegmentedShape segmentFrameInput(const cv::Mat& frame0, const Skeleton& videoSkeleton, const cv::Mat& userMask,
+                                 FrameSource* video, const PipelineOptions& options);
+
+/// The sketch skeleton at rest and pose-matched to frame 0.
+struct MappedSkeletons {
+  MappingResult mapping;              ///< empty when the sketch skeleton was given
+  Skeleton rest;                      ///< where the joints sit in the drawing as drawn
+  Skeleton posed;                     ///< rest pose-matched to the video's first frame (Eq. 2)
+  int root = 0;                       ///< the skeleton's root (deepest vertex)
+  std::vector<std::string> warnings;  ///< prefixed "mapping: "
+};
+
+/// Stages 3-5 and 7-8 as `animate` runs them: the video's skeleton mapped
+/// onto the sketch (or the given sketch skeleton, checked against it) and
+/// pose-matched. Throws PipelineInputError when it cannot be mapped.
+MappedSkeletons mapInputs(const Skeleton& videoSkeleton, const std::optional<Skeleton>& sketchSkeleton,
+                          const Eigen::MatrixX2d& videoBoundary, const Eigen::MatrixX2d& sketchBoundary,
+                          cv::Size sketchSize, const PipelineOptions& options);
 
 /// The texture the renderer draws: the sketch (CV_8UC4) with its alpha limited
 /// by the slightly softened mask (CV_8UC1), so paper outside the silhouette but

@@ -110,13 +110,39 @@ TEST(Pipeline, SameInputsSameFramesOnOneOrTwoThreads) {
     EXPECT_EQ(cv::norm(a.frames[k], one.frames[k], cv::NORM_INF), 0.0) << "frame " << k;
   }
   EXPECT_EQ(a.result.warnings, one.result.warnings);
-  // Stage timings are all reported whichever stages overlapped.
-  for (const char* stage : {"segment_sketch", "segment_frame", "map", "track", "mesh", "weights", "render"}) {
+  // Every stage's timing is reported whichever stages overlapped.
+  for (Stage stage : kStages) {
     auto has = [&](const PipelineResult& r) {
       return std::any_of(r.timings.begin(), r.timings.end(), [&](const StageTiming& t) { return t.stage == stage; });
     };
-    EXPECT_TRUE(has(a.result) && has(one.result)) << stage;
+    EXPECT_TRUE(has(a.result) && has(one.result)) << stageName(stage);
   }
+}
+
+TEST(Pipeline, ProgressNamesEveryStageInRunOrder) {
+  SynthCase c = smallCase();
+  MemoryFrameSource src(renderSynthFramesBgr(c), c.fps);
+  PipelineOptions opt = PipelineOptions::fast();
+  opt.size = 96;
+  std::vector<Stage> started;
+  std::vector<std::pair<Stage, double>> events;
+  animate(inputOf(c), src, opt, {}, [](const cv::Mat&, int) {}, [&](Stage s, double f) {
+    events.emplace_back(s, f);
+    if (std::find(started.begin(), started.end(), s) == started.end()) started.push_back(s);
+  });
+  EXPECT_EQ(started, std::vector<Stage>(kStages.begin(), kStages.end()));
+  for (const auto& [s, f] : events) {
+    EXPECT_GE(f, 0.0) << stageName(s);
+    EXPECT_LE(f, 1.0) << stageName(s);
+  }
+  EXPECT_EQ(events.back(), std::make_pair(Stage::Render, 1.0));
+}
+
+TEST(Pipeline, PresetsByName) {
+  EXPECT_EQ(PipelineOptions::preset("best").track.mode, PipelineOptions::best().track.mode);
+  EXPECT_EQ(PipelineOptions::preset("fast").track.mode, TrackerMode::Fast);
+  EXPECT_LT(PipelineOptions::fast().frameSegment.maxSide, PipelineOptions::best().frameSegment.maxSide);
+  EXPECT_THROW(PipelineOptions::preset("quick"), std::invalid_argument);
 }
 
 TEST(Pipeline, AFailingSinkStopsTheRunCleanly) {

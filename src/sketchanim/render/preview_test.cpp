@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "sketchanim/core/stage.h"
 #include "sketchanim/io/image_io.h"
 #include "sketchanim/render/render.h"
 #include "test_util.h"
@@ -144,8 +145,9 @@ TEST(Preview, StartFrameShortensTheClipAndProgressFileNamesEveryStage) {
     EXPECT_LE(fraction, 1.0);
     if (fraction == 1.0) done.push_back(stage);
   }
-  for (const char* s : {"segment", "map skeleton", "track", "mesh and weights", "render"})
-    EXPECT_NE(std::find(done.begin(), done.end(), s), done.end()) << s << " never reached 1";
+  for (Stage s : kStages)
+    EXPECT_NE(std::find(done.begin(), done.end(), std::string(stageName(s))), done.end())
+        << stageName(s) << " never reached 1";
 }
 
 TEST(Preview, StartPastTheEndIsRefused) {

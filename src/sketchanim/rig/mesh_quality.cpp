@@ -11,22 +11,31 @@ namespace sketchanim {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
+// Bones of the reference no longer than this (pixels) have no direction.
+constexpr double kMinBoneLength = 1e-6;
 }  // namespace
 
-double boneAngleErrorDegrees(const Eigen::MatrixX2d& a, const Eigen::MatrixX2d& b, const Eigen::MatrixX2i& bones) {
-  if (a.rows() != b.rows()) throw std::invalid_argument("joint sets differ in size");
+double boneAngleErrorDegrees(const std::vector<Eigen::MatrixX2d>& a, const std::vector<Eigen::MatrixX2d>& b,
+                             const Eigen::MatrixX2i& bones) {
+  const std::size_t frames = std::min(a.size(), b.size());
   double sum = 0;
-  int n = 0;
-  for (int i = 0; i < bones.rows(); ++i) {
-    int p = bones(i, 0), c = bones(i, 1);
-    if (p < 0 || c < 0 || p >= a.rows() || c >= a.rows()) throw std::invalid_argument("bone index out of range");
-    Eigen::Vector2d u = (a.row(c) - a.row(p)).transpose(), v = (b.row(c) - b.row(p)).transpose();
-    if (u.norm() == 0 || v.norm() == 0) continue;
-    double ang = std::atan2(u.x() * v.y() - u.y() * v.x(), u.dot(v));  // in [-pi, pi]
-    sum += std::abs(ang) * 180.0 / kPi;
-    ++n;
+  long n = 0;
+  for (std::size_t f = 0; f < frames; ++f) {
+    if (a[f].rows() != b[f].rows()) throw std::invalid_argument("joint sets differ in size");
+    for (int i = 0; i < bones.rows(); ++i) {
+      const int p = bones(i, 0), c = bones(i, 1);
+      if (p < 0 || c < 0 || p >= a[f].rows() || c >= a[f].rows()) throw std::invalid_argument("bone index out of range");
+      const Eigen::Vector2d u = (a[f].row(c) - a[f].row(p)).transpose(), v = (b[f].row(c) - b[f].row(p)).transpose();
+      if (v.norm() <= kMinBoneLength) continue;
+      sum += std::abs(std::remainder(std::atan2(u.y(), u.x()) - std::atan2(v.y(), v.x()), 2 * kPi));
+      ++n;
+    }
   }
-  return n == 0 ? 0.0 : sum / n;
+  return n == 0 ? 0.0 : sum / n * 180.0 / kPi;
+}
+
+double boneAngleErrorDegrees(const Eigen::MatrixX2d& a, const Eigen::MatrixX2d& b, const Eigen::MatrixX2i& bones) {
+  return boneAngleErrorDegrees(std::vector<Eigen::MatrixX2d>{a}, std::vector<Eigen::MatrixX2d>{b}, bones);
 }
 
 Eigen::VectorXd triangleSignedAreas(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F) {
@@ -40,15 +49,25 @@ Eigen::VectorXd triangleSignedAreas(const Eigen::MatrixX2d& V, const Eigen::Matr
   return A;
 }
 
+int flippedTriangles(const Eigen::VectorXd& restArea, const Eigen::VectorXd& area) {
+  if (restArea.size() != area.size()) throw std::invalid_argument("area sets differ in size");
+  int flipped = 0;
+  for (Eigen::Index i = 0; i < area.size(); ++i)
+    if (restArea(i) != 0 && restArea(i) * area(i) <= 0) ++flipped;
+  return flipped;
+}
+
 int flippedTriangles(const Eigen::MatrixX2d& rest, const Eigen::MatrixX2d& deformed, const Eigen::MatrixX3i& F) {
   if (rest.rows() != deformed.rows()) throw std::invalid_argument("vertex sets differ in size");
-  Eigen::VectorXd a = triangleSignedAreas(rest, F), b = triangleSignedAreas(deformed, F);
-  int flipped = 0;
-  for (int i = 0; i < F.rows(); ++i) {
-    if (a(i) == 0) continue;
-    if (a(i) * b(i) <= 0) ++flipped;
-  }
-  return flipped;
+  return flippedTriangles(triangleSignedAreas(rest, F), triangleSignedAreas(deformed, F));
+}
+
+double maxAreaRatio(const Eigen::VectorXd& restArea, const Eigen::VectorXd& area) {
+  if (restArea.size() != area.size()) throw std::invalid_argument("area sets differ in size");
+  double m = 0;
+  for (Eigen::Index i = 0; i < area.size(); ++i)
+    if (restArea(i) != 0) m = std::max(m, std::abs(area(i) / restArea(i)));
+  return m;
 }
 
 double percentile(std::vector<double> v, double p) {

@@ -4,7 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <vector>
 
 namespace sketchanim {
 namespace {
@@ -28,6 +29,37 @@ TEST(MeshQuality, BoneAngleErrorOfRotatedSkeleton) {
   Eigen::MatrixX2d c = a;
   c.row(2) << 5, 0;  // bone 1-2 now points -x instead of +y
   EXPECT_NEAR(boneAngleErrorDegrees(a, c, bones), 30.0, 1e-9);
+}
+
+TEST(MeshQuality, BoneAngleErrorOverASequence) {
+  Eigen::MatrixX2d a(3, 2), b(3, 2), c(3, 2);
+  a << 0, 0, 10, 0, 10, 10;  // bones along +x and +y
+  b << 0, 0, 0, 10, -10, 10;  // both turned by 90 degrees
+  c = a;
+  c.row(2) = c.row(1);        // the second bone of the reference has no length: skipped
+  Eigen::MatrixX2i bones(2, 2);
+  bones << 0, 1, 1, 2;
+  // Frame 0: 90 and 90; frame 1: 0 (its second bone skipped). Mean over the 3 pairs.
+  std::vector<Eigen::MatrixX2d> seqA{b, c}, seqB{a, c};
+  EXPECT_NEAR(boneAngleErrorDegrees(seqA, seqB, bones), 60.0, 1e-9);
+  EXPECT_NEAR(boneAngleErrorDegrees(b, a, bones), 90.0, 1e-9);
+  // Wrapping: +179 and -179 degrees are 2 apart.
+  Eigen::MatrixX2d p(2, 2), q(2, 2);
+  p << 0, 0, std::cos(179 * kPi / 180), std::sin(179 * kPi / 180);
+  q << 0, 0, std::cos(-179 * kPi / 180), std::sin(-179 * kPi / 180);
+  Eigen::MatrixX2i one(1, 2);
+  one << 0, 1;
+  EXPECT_NEAR(boneAngleErrorDegrees(p, q, one), 2.0, 1e-9);
+  EXPECT_EQ(boneAngleErrorDegrees(std::vector<Eigen::MatrixX2d>{}, {}, one), 0.0);
+}
+
+TEST(MeshQuality, FlippedAndAreaRatioFromAreas) {
+  Eigen::VectorXd rest(4), now(4);
+  rest << 1, 2, 0, -1;
+  now << 3, -1, 5, 0;  // kept (ratio 3), flipped, degenerate at rest (skipped), collapsed (flipped)
+  EXPECT_EQ(flippedTriangles(rest, now), 2);
+  EXPECT_NEAR(maxAreaRatio(rest, now), 3.0, 1e-12);
+  EXPECT_THROW(flippedTriangles(rest, Eigen::VectorXd(2)), std::invalid_argument);
 }
 
 TEST(MeshQuality, TrianglesFlippedAndAreaRatio) {
