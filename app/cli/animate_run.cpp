@@ -131,7 +131,7 @@ void writeDebug(const std::string& dir, const PipelineInput& input, const Pipeli
   writeMatrixText(p("mesh_F.txt"), r.mesh.F.cast<double>());
   writeMatrixText(p("weights.txt"), r.weights);
 
-  cv::Mat sketch = toBgr(input.sketch);
+  cv::Mat sketch = compositeOnPaper(input.sketch);
   cv::Mat outline = drawPolygon(sketch, r.sketchBoundary, cv::Scalar(0, 0, 255), 2);
   outline = drawSkeleton(outline, r.sketchSkeleton.joints, r.sketchSkeleton.bones, {}, cv::Scalar(200, 120, 0));
   writePng(p("sketch_skeleton.png"), drawSkeleton(outline, r.restSkeleton.joints, r.restSkeleton.bones));

@@ -131,8 +131,8 @@ int runMap(const MapArgs& a, Context& ctx) {
     fs::create_directories(a.debug, ec);
     if (!fs::is_directory(a.debug)) throw inputError(a.debug, "cannot create the debug folder");
     auto p = [&](const std::string& name) { return (fs::path(a.debug) / name).string(); };
-    const cv::Mat sketchBgr = toBgr(sketch.bgra);
-    const cv::Mat frameBgr = toBgr(frame);
+    const cv::Mat sketchBgr = compositeOnPaper(sketch.bgra);
+    const cv::Mat frameBgr = compositeOnPaper(frame);
     writePng(p("sketch_mask.png"), sketchMask);
     writePng(p("frame_mask.png"), frameMask);
     writeSkeleton(p("sketch_skeleton.json"), rest);

@@ -6,7 +6,7 @@
 
 namespace sketchanim {
 
-cv::Mat toBgr(const cv::Mat& image, const cv::Scalar& paper) {
+cv::Mat compositeOnPaper(const cv::Mat& image, const cv::Scalar& paper) {
   cv::Mat out;
   if (image.channels() == 1) {
     cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
@@ -37,7 +37,7 @@ int lineWidth(const cv::Mat& img) { return std::max(1, static_cast<int>(std::lro
 
 cv::Mat drawSkeleton(const cv::Mat& image, const Eigen::MatrixX2d& joints, const Eigen::MatrixX2i& bones,
                      const std::vector<bool>& visible, const cv::Scalar& colour) {
-  cv::Mat out = toBgr(image);
+  cv::Mat out = compositeOnPaper(image);
   int w = lineWidth(out);
   for (int b = 0; b < bones.rows(); ++b)
     cv::line(out, fix(pt(joints, bones(b, 0))), fix(pt(joints, bones(b, 1))), colour, w + 1, cv::LINE_AA, kShift);
@@ -56,7 +56,7 @@ cv::Mat drawSkeleton(const cv::Mat& image, const Eigen::MatrixX2d& joints, const
 }
 
 cv::Mat drawPolygon(const cv::Mat& image, const Eigen::MatrixX2d& polygon, const cv::Scalar& colour, int thickness) {
-  cv::Mat out = toBgr(image);
+  cv::Mat out = compositeOnPaper(image);
   std::vector<cv::Point> pts;
   for (int i = 0; i < polygon.rows(); ++i) pts.push_back(fix(pt(polygon, i)));
   if (!pts.empty()) cv::polylines(out, pts, true, colour, thickness, cv::LINE_AA, kShift);
@@ -64,7 +64,7 @@ cv::Mat drawPolygon(const cv::Mat& image, const Eigen::MatrixX2d& polygon, const
 }
 
 cv::Mat drawMaskOverlay(const cv::Mat& image, const cv::Mat& mask, const Eigen::MatrixX2d& boundary) {
-  cv::Mat out = toBgr(image);
+  cv::Mat out = compositeOnPaper(image);
   for (int y = 0; y < out.rows; ++y) {
     cv::Vec3b* o = out.ptr<cv::Vec3b>(y);
     const uchar* m = mask.ptr<uchar>(y);
@@ -81,7 +81,7 @@ cv::Mat drawMaskOverlay(const cv::Mat& image, const cv::Mat& mask, const Eigen::
 }
 
 cv::Mat drawMesh(const cv::Mat& image, const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const cv::Scalar& colour) {
-  cv::Mat out = toBgr(image);
+  cv::Mat out = compositeOnPaper(image);
   for (int f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k)
       cv::line(out, fix(pt(V, F(f, k))), fix(pt(V, F(f, (k + 1) % 3))), colour, 1, cv::LINE_AA, kShift);
@@ -133,7 +133,7 @@ cv::Mat contactSheet(const std::vector<cv::Mat>& images, int columns, int cellWi
   const int pad = 4;
   cv::Mat sheet((cellHeight + pad) * rows + pad, (cellWidth + pad) * columns + pad, CV_8UC3, cv::Scalar(235, 235, 235));
   for (int i = 0; i < static_cast<int>(images.size()); ++i) {
-    cv::Mat bgr = toBgr(images[i]);
+    cv::Mat bgr = compositeOnPaper(images[i]);
     double s = std::min(cellWidth / double(bgr.cols), cellHeight / double(bgr.rows));
     cv::Mat scaled;
     cv::resize(bgr, scaled, cv::Size(std::max(1, int(bgr.cols * s)), std::max(1, int(bgr.rows * s))), 0, 0,

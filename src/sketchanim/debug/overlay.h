@@ -10,8 +10,9 @@
 
 namespace sketchanim {
 
-/// BGRA or BGR or grey -> BGR, transparent parts composited over `paper`.
-cv::Mat toBgr(const cv::Mat& image, const cv::Scalar& paper = cv::Scalar(255, 255, 255));
+/// BGRA or BGR or grey -> BGR, transparent parts composited over `paper`
+/// (the drawing as it looks on a page; its colour channels where opaque).
+cv::Mat compositeOnPaper(const cv::Mat& image, const cv::Scalar& paper = cv::Scalar(255, 255, 255));
 
 /// Bones as lines, joints as discs; joints with visible[j] == false drawn as
 /// hollow squares. visible may be empty (all visible). Draws on a copy.

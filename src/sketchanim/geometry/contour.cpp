@@ -9,6 +9,9 @@
 #include <optional>
 #include <vector>
 
+#include "sketchanim/geometry/mvc.h"
+#include "sketchanim/geometry/segment_point.h"
+
 namespace sketchanim {
 
 namespace {
@@ -18,15 +21,6 @@ using Vec2 = Eigen::Vector2d;
 double cross(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
 
 Vec2 row(const Eigen::MatrixX2d& P, Eigen::Index i) { return P.row(i).transpose(); }
-
-double pointSegmentDistance(const Vec2& p, const Vec2& a, const Vec2& b, Vec2* closest = nullptr) {
-  Vec2 ab = b - a;
-  double len2 = ab.squaredNorm();
-  double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  Vec2 c = a + t * ab;
-  if (closest) *closest = c;
-  return (p - c).norm();
-}
 
 // Intersection of segments [a,b] and [c,d], touching and collinear overlap
 // included; returns a point common to both.
@@ -218,19 +212,8 @@ bool pointInPolygon(const Eigen::MatrixX2d& P, const Eigen::Vector2d& p) {
 }
 
 Eigen::Vector2d closestPointOnPolygon(const Eigen::MatrixX2d& P, const Eigen::Vector2d& p) {
-  const Eigen::Index n = P.rows();
-  if (n == 0) return p;
-  Vec2 best = row(P, 0);
-  double bestD = std::numeric_limits<double>::max();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    Vec2 c;
-    double d = pointSegmentDistance(p, row(P, k), row(P, (k + 1) % n), &c);
-    if (d < bestD) {
-      bestD = d;
-      best = c;
-    }
-  }
-  return best;
+  if (P.rows() == 0) return p;
+  return closestBoundaryPoint(P, p).point;
 }
 
 double distanceToPolygon(const Eigen::MatrixX2d& P, const Eigen::Vector2d& p) {

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <limits>
 
+#include "sketchanim/geometry/segment_point.h"
+
 namespace sketchanim {
 
 namespace {
@@ -64,17 +66,13 @@ BoundaryPoint closestBoundaryPoint(const Eigen::MatrixX2d& poly, const Eigen::Ve
   BoundaryPoint best;
   best.distance = std::numeric_limits<double>::infinity();
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector2d a = poly.row(i).transpose(), b = poly.row((i + 1) % n).transpose();
-    const Eigen::Vector2d e = b - a;
-    const double len2 = e.squaredNorm();
-    const double t = len2 > 0 ? std::clamp((x - a).dot(e) / len2, 0.0, 1.0) : 0.0;
-    const Eigen::Vector2d q = a + t * e;
-    const double dist = (x - q).norm();
+    const SegmentPoint q = nearestOnSegment(x, poly.row(i).transpose(), poly.row((i + 1) % n).transpose());
+    const double dist = (q.point - x).norm();
     if (dist < best.distance) {
       best.distance = dist;
-      best.point = q;
+      best.point = q.point;
       best.edge = i;
-      best.t = t;
+      best.t = q.t;
     }
   }
   return best;

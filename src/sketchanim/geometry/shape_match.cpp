@@ -2,6 +2,7 @@
 // CPD followed by an order-preserving snap. See shape_match.h.
 #include "sketchanim/geometry/shape_match.h"
 
+#include "sketchanim/core/option_check.h"
 #include "sketchanim/geometry/contour.h"
 
 #include <Eigen/Dense>
@@ -15,6 +16,32 @@ namespace sketchanim {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+
+// The DP matcher's fixed tuning: both boundaries resampled to kDpSamples
+// points; a pair's cost weighs the multi-scale turning angle, the shape
+// context's chi^2 (kRadialBins x kAngularBins, angles from the tangent) and
+// the distance between normalised positions (the characters roughly
+// upright in both pictures); a non-diagonal step (one point matched to
+// several) costs kDpSkipPenalty more.
+constexpr int kDpSamples = 128;
+constexpr double kCurvatureWeight = 1.0;
+constexpr double kShapeContextWeight = 1.0;
+constexpr double kPositionWeight = 0.5;
+constexpr double kDpSkipPenalty = 0.1;
+constexpr int kRadialBins = 5;
+constexpr int kAngularBins = 12;
+// CPD's fixed tuning (normalised units: each shape centred and scaled to
+// unit RMS radius): Gaussian kernel width beta, smoothness lambda, outlier
+// weight w, EM iterations and stop tolerance on sigma^2, and the snap's
+// penalty per non-diagonal step.
+constexpr double kCpdBeta = 1.0;
+constexpr double kCpdLambda = 3.0;
+constexpr double kCpdOutlierWeight = 0.1;
+constexpr int kCpdMaxIterations = 100;
+constexpr double kCpdTolerance = 1e-5;
+constexpr double kCpdSnapSkipPenalty = 0.02;
+// A mirrored match must score below (1 - kMirrorMargin) times the direct one.
+constexpr double kMirrorMargin = 0.15;
 
 // Cumulative arc length: #P+1 entries, cum[0] = 0, cum[#P] = perimeter.
 std::vector<double> cumulativeLength(const Eigen::MatrixX2d& poly) {
@@ -79,7 +106,7 @@ struct Descriptors {
   Eigen::MatrixX2d pos;     // #M by 2, normalised positions
 };
 
-Descriptors describe(const Eigen::MatrixX2d& p, const DpOptions& o) {
+Descriptors describe(const Eigen::MatrixX2d& p) {
   const int m = static_cast<int>(p.rows());
   Descriptors d;
   d.pos = p;
@@ -100,13 +127,13 @@ Descriptors describe(const Eigen::MatrixX2d& p, const DpOptions& o) {
     for (int j = 0; j < m; ++j) meanDist += (p.row(i) - p.row(j)).norm();
   meanDist /= std::max(1, m * (m - 1));
   if (!(meanDist > 0)) meanDist = 1;
-  const int R = o.radialBins, A = o.angularBins;
+  const int R = kRadialBins, A = kAngularBins;
   const double rMin = 0.125, rMax = 2.0;
   const double logMin = std::log(rMin), logSpan = std::log(rMax) - std::log(rMin);
   d.context = Eigen::MatrixXd::Zero(m, R * A);
   for (int i = 0; i < m; ++i) {
     const Eigen::Vector2d t = (p.row((i + 1) % m) - p.row((i - 1 + m) % m)).transpose();
-    const double ref = o.shapeContextRelativeToTangent ? std::atan2(t.y(), t.x()) : 0.0;
+    const double ref = std::atan2(t.y(), t.x());  // relative to the tangent: rotation invariant
     for (int j = 0; j < m; ++j) {
       if (j == i) continue;
       const Eigen::Vector2d v = (p.row(j) - p.row(i)).transpose();
@@ -124,7 +151,7 @@ Descriptors describe(const Eigen::MatrixX2d& p, const DpOptions& o) {
   return d;
 }
 
-Eigen::MatrixXd descriptorCost(const Descriptors& a, const Descriptors& b, const DpOptions& o) {
+Eigen::MatrixXd descriptorCost(const Descriptors& a, const Descriptors& b) {
   const int n = static_cast<int>(a.pos.rows()), m = static_cast<int>(b.pos.rows());
   const int S = static_cast<int>(std::min(a.turning.cols(), b.turning.cols()));
   Eigen::MatrixXd c(n, m);
@@ -140,7 +167,7 @@ Eigen::MatrixXd descriptorCost(const Descriptors& a, const Descriptors& b, const
       }
       chi *= 0.5;
       const double pos = std::min(1.0, (a.pos.row(i) - b.pos.row(j)).norm() / 2.0);
-      c(i, j) = o.curvatureWeight * turn + o.shapeContextWeight * chi + o.positionWeight * pos;
+      c(i, j) = kCurvatureWeight * turn + kShapeContextWeight * chi + kPositionWeight * pos;
     }
   }
   return c;
@@ -154,14 +181,14 @@ struct CoreResult {
   std::string start;
 };
 
-CoreResult runDp(const Eigen::MatrixX2d& bv, const Eigen::MatrixX2d& bs, const DpOptions& o) {
-  const int M = std::max(16, o.samples);
+CoreResult runDp(const Eigen::MatrixX2d& bv, const Eigen::MatrixX2d& bs) {
+  const int M = kDpSamples;
   const Eigen::MatrixX2d rv = resample(bv, M), rs = resample(bs, M);
   const Eigen::MatrixX2d nv = normalise(rv, normalisingFrame(rv));
   const Eigen::MatrixX2d ns = normalise(rs, normalisingFrame(rs));
-  const Eigen::MatrixXd cost = descriptorCost(describe(nv, o), describe(ns, o), o);
+  const Eigen::MatrixXd cost = descriptorCost(describe(nv), describe(ns));
   double total = 0;
-  std::vector<double> a = alignCyclic(cost, o.skipPenalty, {}, &total);
+  std::vector<double> a = alignCyclic(cost, kDpSkipPenalty, {}, &total);
   a.push_back(a[0] + M);
 
   const auto cumV = cumulativeLength(bv), cumS = cumulativeLength(bs);
@@ -194,18 +221,18 @@ Eigen::MatrixXd gaussianKernel(const Eigen::MatrixX2d& a, const Eigen::MatrixX2d
 // Non-rigid CPD (Myronenko & Song 2010, Fig. 4): moves Y (#M by 2) onto X
 // (#N by 2). Returns the kernel coefficients W (#M by 2); the field is
 // T(y) = y + sum_k g(y, Y_k) W_k.
-Eigen::MatrixX2d cpdNonRigid(const Eigen::MatrixX2d& X, const Eigen::MatrixX2d& Y, const CpdOptions& o) {
+Eigen::MatrixX2d cpdNonRigid(const Eigen::MatrixX2d& X, const Eigen::MatrixX2d& Y) {
   const int N = static_cast<int>(X.rows()), M = static_cast<int>(Y.rows());
   const double D = 2.0;
-  const Eigen::MatrixXd G = gaussianKernel(Y, Y, o.beta);
+  const Eigen::MatrixXd G = gaussianKernel(Y, Y, kCpdBeta);
   Eigen::MatrixX2d W = Eigen::MatrixX2d::Zero(M, 2);
   double sigma2 = 0;
   for (int m = 0; m < M; ++m) sigma2 += (X.rowwise() - Y.row(m)).rowwise().squaredNorm().sum();
   sigma2 /= D * M * N;
-  const double w = std::clamp(o.w, 0.0, 0.99);
+  const double w = kCpdOutlierWeight;
   Eigen::MatrixX2d T = Y;
   Eigen::MatrixXd P(M, N);
-  for (int it = 0; it < o.maxIterations; ++it) {
+  for (int it = 0; it < kCpdMaxIterations; ++it) {
     const double c = std::pow(2 * kPi * sigma2, D / 2) * w / (1 - w) * M / N;
     for (int n = 0; n < N; ++n) {
       double den = c;
@@ -221,7 +248,7 @@ Eigen::MatrixX2d cpdNonRigid(const Eigen::MatrixX2d& X, const Eigen::MatrixX2d& 
     const Eigen::MatrixX2d PX = P * X;
     // (d(P1) G + lambda sigma2 I) W = P X - d(P1) Y
     Eigen::MatrixXd A = P1.asDiagonal() * G;
-    A.diagonal().array() += o.lambda * sigma2;
+    A.diagonal().array() += kCpdLambda * sigma2;
     W = A.partialPivLu().solve(PX - P1.asDiagonal() * Y);
     T = Y + G * W;
     const double old = sigma2;
@@ -230,7 +257,7 @@ Eigen::MatrixX2d cpdNonRigid(const Eigen::MatrixX2d& X, const Eigen::MatrixX2d& 
     num -= 2 * (PX.array() * T.array()).sum();
     for (int m = 0; m < M; ++m) num += P1(m) * T.row(m).squaredNorm();
     sigma2 = std::max(num / (Np * D), 1e-10);
-    if (std::abs(old - sigma2) / sigma2 < o.tolerance || sigma2 <= 1e-10) break;
+    if (std::abs(old - sigma2) / sigma2 < kCpdTolerance || sigma2 <= 1e-10) break;
   }
   return W;
 }
@@ -251,8 +278,8 @@ CoreResult runCpd(const Eigen::MatrixX2d& bv, const Eigen::MatrixX2d& bs, const 
     R << std::cos(th), -std::sin(th), std::sin(th), std::cos(th);
     const Eigen::MatrixX2d Y = normalise(subV, fv) * R.transpose();
     const Eigen::MatrixX2d Yfull = normalise(bv, fv) * R.transpose();
-    const Eigen::MatrixX2d W = cpdNonRigid(X, Y, o);
-    const Eigen::MatrixX2d T = Yfull + gaussianKernel(Yfull, Y, o.beta) * W;
+    const Eigen::MatrixX2d W = cpdNonRigid(X, Y);
+    const Eigen::MatrixX2d T = Yfull + gaussianKernel(Yfull, Y, kCpdBeta) * W;
     // Order-preserving snap of the deformed points onto B_s.
     Eigen::MatrixXd cost(nv, ns);
     for (int i = 0; i < nv; ++i) cost.row(i) = (Xfull.rowwise() - T.row(i)).rowwise().norm().transpose();
@@ -264,7 +291,7 @@ CoreResult runCpd(const Eigen::MatrixX2d& bv, const Eigen::MatrixX2d& bs, const 
     std::sort(starts.begin(), starts.end());
     starts.erase(std::unique(starts.begin(), starts.end()), starts.end());
     double snap = 0;
-    const std::vector<double> a = alignCyclic(cost, o.snapSkipPenalty, starts, &snap);
+    const std::vector<double> a = alignCyclic(cost, kCpdSnapSkipPenalty, starts, &snap);
     const double bend = (T - Yfull).rowwise().norm().mean();
     const double score = snap + 0.5 * bend;
     if (score < best.score) {
@@ -369,8 +396,15 @@ std::vector<double> alignCyclic(const Eigen::MatrixXd& cost, double skipPenalty,
   return out;
 }
 
+void ShapeMatchOptions::check() const {
+  if (cpd.maxPoints < 16 || cpd.maxPoints > 2000) throwBadOption("ShapeMatchOptions", "cpd.maxPoints", cpd.maxPoints, "in 16..2000");
+  for (double deg : cpd.startRotationsDeg)
+    if (!std::isfinite(deg)) throwBadOption("ShapeMatchOptions", "cpd.startRotationsDeg", deg, "finite");
+}
+
 ShapeMatchResult matchShapes(const Eigen::MatrixX2d& bv, const Eigen::MatrixX2d& bs,
                              const ShapeMatchOptions& options) {
+  options.check();
   ShapeMatchResult res;
   auto fail = [&](const std::string& msg) {
     res.status = ShapeMatchStatus::DegenerateInput;
@@ -386,8 +420,7 @@ ShapeMatchResult matchShapes(const Eigen::MatrixX2d& bv, const Eigen::MatrixX2d&
 
   const int n = static_cast<int>(bv.rows());
   auto run = [&](const Eigen::MatrixX2d& v) {
-    return options.method == ShapeMatchMethod::Cpd ? runCpd(v, bs, options.cpd)
-                                                   : runDp(v, bs, options.dp);
+    return options.method == ShapeMatchMethod::Cpd ? runCpd(v, bs, options.cpd) : runDp(v, bs);
   };
   CoreResult best = run(bv);
   bool mirrored = false;
@@ -398,7 +431,7 @@ ShapeMatchResult matchShapes(const Eigen::MatrixX2d& bv, const Eigen::MatrixX2d&
     Eigen::MatrixX2d m(n, 2);
     for (int r = 0; r < n; ++r) m.row(r) << 2 * cx - bv(n - 1 - r, 0), bv(n - 1 - r, 1);
     CoreResult alt = run(m);
-    if (alt.score < (1.0 - options.mirrorMargin) * best.score) {
+    if (alt.score < (1.0 - kMirrorMargin) * best.score) {
       CoreResult back = alt;
       for (int r = 0; r < n; ++r) {
         back.param(n - 1 - r) = alt.param(r);

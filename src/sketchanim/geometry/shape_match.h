@@ -4,9 +4,11 @@
 // section 3.1. The paper used Neural Deformation Pyramid; here two classical
 // matchers that need no trained weights:
 //  - Dp  (default): cyclic order-preserving contour matching by dynamic
-//    programming over a shape descriptor (multi-scale turning angle, log-polar
-//    shape context relative to the tangent, normalised position), every cyclic
-//    start offset tried.
+//    programming (as in Sebastian, Klein, Kimia 2003, "On aligning curves")
+//    over a shape descriptor (multi-scale turning angle, log-polar shape
+//    context relative to the tangent: Belongie, Malik, Puzicha 2002, "Shape
+//    matching and object recognition using shape contexts"; normalised
+//    position), every cyclic start offset tried.
 //  - Cpd: non-rigid Coherent Point Drift (Myronenko & Song 2010, Gaussian RBF
 //    kernel) on the normalised boundary points from several rotated starts,
 //    then an order-preserving snap of the deformed B_v points onto B_s.
@@ -29,59 +31,29 @@ enum class ShapeMatchMethod { Dp, Cpd };
 std::string toString(ShapeMatchMethod m);
 
 struct CpdOptions {
-  /// Gaussian kernel width of the deformation field, in normalised units
-  /// (each shape centred and scaled to unit RMS radius). Smaller = more local.
-  double beta = 1.0;
-  /// Smoothness (regularisation) weight. Larger = stiffer deformation.
-  double lambda = 3.0;
-  /// Outlier weight w in [0, 1).
-  double w = 0.1;
-  int maxIterations = 100;
-  /// Stop when the relative change of sigma^2 falls below this.
-  double tolerance = 1e-5;
-  /// Each boundary is subsampled to at most this many points for the EM; the
-  /// resulting smooth deformation field is then applied to every B_v point.
+  /// Each boundary is subsampled to at most this many points for the EM (its
+  /// cost grows with the square), the smooth deformation field then applied
+  /// to every B_v point.
   int maxPoints = 100;
-  /// Rotations of B_v (degrees, about its centroid) tried as starts. The start
-  /// with the lowest score wins: score = mean order-preserving snap distance +
-  /// 0.5 * mean non-rigid displacement (both in normalised units), i.e. a good
-  /// fit that needed little bending.
+  /// Rotations of B_v (degrees, about its centroid) tried as starts, since
+  /// CPD finds a local optimum: the start with the lowest score wins (mean
+  /// order-preserving snap distance + 0.5 * mean non-rigid displacement, in
+  /// normalised units: a good fit that needed little bending).
   std::vector<double> startRotationsDeg = {0.0, 90.0, 180.0, 270.0};
-  /// Penalty of a non-diagonal step in the order-preserving snap (normalised units).
-  double snapSkipPenalty = 0.02;
-};
-
-struct DpOptions {
-  /// Both boundaries are resampled to this many evenly spaced points for the DP.
-  int samples = 128;
-  double curvatureWeight = 1.0;     ///< weight of the multi-scale turning-angle term
-  double shapeContextWeight = 1.0;  ///< weight of the shape context chi^2 term
-  /// Weight of the distance between normalised positions (shapes centred and
-  /// scaled to unit RMS radius, distance / 2 clipped at 1): the characters are
-  /// assumed roughly upright in both pictures.
-  double positionWeight = 0.5;
-  /// Extra cost of a non-diagonal step (one point matched to several).
-  double skipPenalty = 0.1;
-  int radialBins = 5;
-  int angularBins = 12;
-  /// Shape context angles measured from the local tangent (rotation
-  /// invariant, default: limbs at other angles still match) rather than from
-  /// the image x axis.
-  bool shapeContextRelativeToTangent = true;
 };
 
 struct ShapeMatchOptions {
+  /// The matcher: Dp (default) or Cpd, for a shape Dp gets wrong.
   ShapeMatchMethod method = ShapeMatchMethod::Dp;
-  /// Also try B_v mirrored left-right (a character facing the other way); the
-  /// resulting correspondence then runs against B_s's orientation. Off by
-  /// default: nearly symmetric characters (a frontal biped, a tree) often
-  /// score a little better mirrored, which swaps left and right limbs.
+  /// Also try B_v mirrored left-right (a character facing the other way);
+  /// the correspondence then runs against B_s's orientation. Off by default:
+  /// nearly symmetric characters (a frontal biped, a tree) often score a
+  /// little better mirrored, which swaps left and right limbs.
   bool allowMirror = false;
-  /// With allowMirror, the mirrored match must score below
-  /// (1 - mirrorMargin) times the direct one to win.
-  double mirrorMargin = 0.15;
   CpdOptions cpd;
-  DpOptions dp;
+
+  /// Throws std::invalid_argument naming the first field out of range.
+  void check() const;
 };
 
 enum class ShapeMatchStatus { Ok, DegenerateInput };
@@ -105,7 +77,8 @@ struct ShapeMatchResult {
 
 /// Matches B_v (video boundary, #Pv by 2, >= 8 points) to B_s (sketch
 /// boundary, #Ps by 2, >= 8 points). Degenerate input (too few points, zero
-/// area) gives status DegenerateInput with a message, not an exception.
+/// area) gives status DegenerateInput with a message, not an exception;
+/// options that fail check() throw std::invalid_argument.
 ShapeMatchResult matchShapes(const Eigen::MatrixX2d& videoBoundary,
                              const Eigen::MatrixX2d& sketchBoundary,
                              const ShapeMatchOptions& options = {});

@@ -5,32 +5,16 @@
 // background) and available to the tracker.
 //
 // Coordinates: pixels, origin at the top-left pixel corner, x right, y down.
-// A similarity S is a 2x3 matrix [a -b tx; b a ty] with S(p) = S.leftCols(2) p
-// + S.col(2), mapping a point of the first frame to the second.
+// Similarities as in geometry/similarity.h, mapping a point of the first
+// frame to the second.
 #pragma once
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "sketchanim/geometry/similarity.h"
+
 namespace sketchanim {
-
-using Similarity2 = Eigen::Matrix<double, 2, 3>;
-
-/// The identity similarity.
-Similarity2 identitySimilarity();
-
-/// Least-squares similarity b ~ S(a) over the pairs with use[i] != 0
-/// (closed form, complex numbers). A translation when the used points of `a`
-/// coincide; the identity when no pair is used.
-Similarity2 fitSimilarity(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b,
-                          const std::vector<unsigned char>& use);
-
-/// RANSAC over two-pair samples drawn from a fixed sequence (deterministic:
-/// the same pairs give the same fit), then a least-squares refit on the
-/// pairs within `tolerance` px, whose flags end in `inliers`. Returns false
-/// (and S untouched) with fewer than two usable pairs.
-bool fitSimilarityRansac(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b, double tolerance,
-                         Similarity2& S, std::vector<unsigned char>& inliers, int iterations = 500);
 
 struct CameraMotionOptions {
   /// Corners to track (cv::goodFeaturesToTrack): at most maxCorners, quality
@@ -89,8 +73,5 @@ CameraMotionResult estimateCameraMotion(const cv::Mat& gray0, const std::vector<
 CameraMotionResult estimateCameraMotion(const std::vector<cv::Mat>& pyr0, const std::vector<cv::Point2f>& corners0,
                                         const std::vector<cv::Mat>& pyr1, const CameraMotionOptions& opt = {},
                                         const Similarity2& guess = identitySimilarity());
-
-/// S as the 2x3 CV_64F matrix cv::warpAffine takes.
-cv::Mat similarityToCv(const Similarity2& S);
 
 }  // namespace sketchanim
