@@ -27,7 +27,7 @@ sketchanim_module(vision
 sketchanim_module(segment
   DEPS core vision
   PRIVATE_LIBS ${CV_IMGPROC}
-  TEST_DEPS eval)
+  TEST_DEPS eval io)
 # Stage 4: the video's skeleton tracked over the clip.
 sketchanim_module(tracking
   DEPS core vision

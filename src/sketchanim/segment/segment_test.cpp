@@ -151,7 +151,7 @@ TEST(SegmentSketch, LightFillEnclosedByThickPartsIsFilled) {
     EXPECT_GE(maskIoU(r.mask, truth), paperInside ? 0.95 : 0.98) << "paper inside: " << paperInside;
     // Without the colour test the fill is taken for an opening.
     SketchSegmentOptions off;
-    off.holePaperDarkness = 0;
+    off.paper.holeDarkness = 0;
     if (!paperInside) {
       EXPECT_EQ(segmentSketch(img, false, off).mask.at<uchar>(160, 180), 0);
     }
@@ -182,7 +182,7 @@ TEST(SegmentSketch, LargeSketchIsSegmentedReducedAtFullSize) {
   // The reduced copy is what was segmented: the full-resolution model
   // (maxSide 0) gives a mask of the same quality, not the same bits.
   SketchSegmentOptions full;
-  full.maxSide = 0;
+  full.paper.maxSide = 0;
   SegmentResult rf = segmentSketch(img, false, full);
   ASSERT_EQ(rf.status, SegmentStatus::Ok);
   EXPECT_GE(maskIoU(rf.mask, truth), 0.97);
@@ -192,7 +192,7 @@ TEST(SegmentSketch, LargeSketchIsSegmentedReducedAtFullSize) {
   small.sketchSide = 800;
   SynthCase cs = makeSynthCase(small);
   SketchSegmentOptions exact;
-  exact.maxSide = 800;
+  exact.paper.maxSide = 800;
   EXPECT_EQ(cv::countNonZero(segmentSketch(cs.sketch, false).mask != segmentSketch(cs.sketch, false, full).mask), 0);
   EXPECT_EQ(cv::countNonZero(segmentSketch(cs.sketch, false, exact).mask != segmentSketch(cs.sketch, false, full).mask), 0);
 }
@@ -324,7 +324,7 @@ TEST(SegmentFrame, BoneAcrossTheBackgroundIsNotForcedIn) {
   EXPECT_EQ(r.mask.at<uchar>(inBend), 0);
   EXPECT_GE(maskIoU(r.mask, mask), 0.96);
   FrameSegmentOptions old;
-  old.boneBackgroundFraction = 0;
+  old.seeds.boneBackgroundFraction = 0;
   EXPECT_EQ(segmentFrame(img, s, {}, old).mask.at<uchar>(inBend), 255);
 }
 
@@ -364,7 +364,7 @@ TEST(SegmentFrame, PanningCameraAlignsTheSamplesBeforeTheMedian) {
   const double aligned = maskIoU(r.mask, truth);
   EXPECT_GE(aligned, 0.93);
   FrameSegmentOptions off;
-  off.alignSamples = false;
+  off.background.alignSamples = false;
   const double unaligned = maskIoU(segmentFrame(frames[3], figureSkeleton(80), frames, off).mask, truth);
   EXPECT_LT(unaligned, aligned - 0.05) << "aligned " << aligned << " unaligned " << unaligned;
 }
@@ -390,9 +390,9 @@ TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
   EXPECT_GE(maskIoU(r.mask, c.frameCutout), 0.90);
   // The old rule (the border test alone) takes the flat model and the clutter.
   FrameSegmentOptions old;
-  old.flatOutlierFraction = 1;
-  old.farFactor = 0;
-  old.edgeBand = 0;
+  old.background.flatOutlierFraction = 1;
+  old.seeds.farFactor = 0;
+  old.edge.band = 0;
   SegmentResult before = segmentFrame(frames[0], c.videoSkeleton, frames, old);
   EXPECT_EQ(before.method, "background");
   EXPECT_LT(maskIoU(before.mask, c.frameCutout), maskIoU(r.mask, c.frameCutout) - 0.05)
@@ -400,7 +400,7 @@ TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
 }
 
 // Matting of the edge: a blurred disc (like a motion-blurred or defocused
-// edge) on a flat background is cut where the disc covers edgeAlpha of the
+// edge) on a flat background is cut where the disc covers edge.alpha of the
 // pixel: by default 0.1 (the soft edge inside, as in cut-outs), with 0.5
 // the sharp disc, not the halo.
 TEST(SegmentFrame, BlurredEdgeIsCutAtTheMixingFraction) {
@@ -423,12 +423,12 @@ TEST(SegmentFrame, BlurredEdgeIsCutAtTheMixingFraction) {
   EXPECT_GE(maskIoU(r.mask, soft), 0.97);
   EXPECT_NEAR(cv::countNonZero(r.mask) / static_cast<double>(cv::countNonZero(soft)), 1.0, 0.03);
   FrameSegmentOptions half;
-  half.edgeAlpha = 0.5;
+  half.edge.alpha = 0.5;
   SegmentResult h = segmentFrame(img, s, {}, half);
   EXPECT_GE(maskIoU(h.mask, sharp), 0.97);
   // Area within 3% of the sharp disc's (the soft edge alone adds ~10%).
   EXPECT_NEAR(cv::countNonZero(h.mask) / static_cast<double>(cv::countNonZero(sharp)), 1.0, 0.03);
-  half.edgeBand = 0;
+  half.edge.band = 0;
   SegmentResult plain = segmentFrame(img, s, {}, half);
   EXPECT_LT(maskIoU(plain.mask, sharp), maskIoU(h.mask, sharp));
 }
