@@ -6,7 +6,9 @@
 #include <cstdio>
 #include <string>
 
+#include "sketchanim/core/option_check.h"
 #include "sketchanim/geometry/contour.h"
+#include "sketchanim/geometry/segment_point.h"
 
 #include <CGAL/Constrained_Delaunay_triangulation_2.h>
 #include <CGAL/Delaunay_mesh_face_base_2.h>
@@ -39,14 +41,13 @@ struct P2 {
   double x, y;
 };
 
-double dist2PointSegment(P2 p, P2 a, P2 b, double* tOut = nullptr) {
-  double dx = b.x - a.x, dy = b.y - a.y;
-  double len2 = dx * dx + dy * dy;
-  double t = len2 > 0 ? ((p.x - a.x) * dx + (p.y - a.y) * dy) / len2 : 0.0;
-  t = std::clamp(t, 0.0, 1.0);
-  double qx = a.x + t * dx - p.x, qy = a.y + t * dy - p.y;
-  if (tOut) *tOut = t;
-  return qx * qx + qy * qy;
+Eigen::Vector2d vec(P2 p) { return {p.x, p.y}; }
+
+// Squared distance from p to segment [a, b]; *tOut: the nearest point's parameter.
+double dist2PointSegment(P2 p, P2 a, P2 b, double* tOut) {
+  const SegmentPoint q = nearestOnSegment(vec(p), vec(a), vec(b));
+  *tOut = q.t;
+  return (q.point - vec(p)).squaredNorm();
 }
 
 /// Segments of a closed polygon bucketed on a uniform grid (distance queries)
@@ -249,199 +250,222 @@ Eigen::VectorXd triangleMinAngles(const Eigen::MatrixX2d& V, const Eigen::Matrix
   return out;
 }
 
-MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
-                     const MeshOptions& opt) {
-  MeshResult res;
-  auto fail = [&](const std::string& msg) {
-    res.status = MeshResult::Status::Error;
-    res.message = msg;
-    res.mesh = Mesh{};
-    return res;
-  };
-  if (boundary.rows() < 3) return fail("boundary has fewer than 3 points");
-  if (!boundary.allFinite()) return fail("boundary has non-finite coordinates");
-  if (skeleton.joints.size() > 0 && !skeleton.joints.allFinite())
-    return fail("skeleton has non-finite joint coordinates");
-  double area = signedArea(boundary);
-  if (!(area > 0)) return fail("boundary area is not positive (wrong orientation or degenerate)");
+namespace {
+
+// The mesh's fixed tuning, in units of the spacing r.
+constexpr double kBoneSpacing = 0.5;         // bone samples denser than the interior: the weights' handles well resolved
+constexpr double kBoundaryClearance = 0.5;   // samples keep this from the boundary (no slivers along it)
+constexpr int kPoissonAttempts = 30;         // candidates per active sample (Bridson's k)
+constexpr double kRefineShapeBound = 0.125;  // CGAL's B = 1/(4 sin^2 a): a = 20.7 degrees, the largest with a guarantee
+constexpr double kRefineMaxEdge = 2.0;       // longest triangle edge after refinement
+constexpr double kSnapDistance = 1e-3;       // a joint this near the boundary (or outside it) is spliced into it
+constexpr double kMaxOutside = 2.0;          // a joint farther outside is an error
+constexpr double kSliverDeg = 5.0;           // smaller angles are said (they can stretch when animated)
+
+// The first problem of the input, or "".
+std::string inputProblem(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton) {
+  if (boundary.rows() < 3) return "boundary has fewer than 3 points";
+  if (!boundary.allFinite()) return "boundary has non-finite coordinates";
+  if (skeleton.joints.size() > 0 && !skeleton.joints.allFinite()) return "skeleton has non-finite joint coordinates";
+  if (!(signedArea(boundary) > 0)) return "boundary area is not positive (wrong orientation or degenerate)";
   const int nj = skeleton.jointCount();
   for (int b = 0; b < skeleton.boneCount(); ++b)
     for (int e = 0; e < 2; ++e)
       if (skeleton.bones(b, e) < 0 || skeleton.bones(b, e) >= nj)
-        return fail("bone " + std::to_string(b) + " has a joint index out of range");
+        return "bone " + std::to_string(b) + " has a joint index out of range";
+  return "";
+}
 
-  // Boundary points, dropping exact consecutive duplicates.
+// Boundary points, dropping exact consecutive duplicates (around the end too).
+std::vector<P2> distinctPoints(const Eigen::MatrixX2d& boundary) {
   std::vector<P2> poly;
   for (Eigen::Index i = 0; i < boundary.rows(); ++i) {
     P2 p{boundary(i, 0), boundary(i, 1)};
     if (!poly.empty() && poly.back().x == p.x && poly.back().y == p.y) continue;
     poly.push_back(p);
   }
-  while (poly.size() > 1 && poly.front().x == poly.back().x && poly.front().y == poly.back().y)
-    poly.pop_back();
-  if (poly.size() < 3) return fail("boundary has fewer than 3 distinct points");
+  while (poly.size() > 1 && poly.front().x == poly.back().x && poly.front().y == poly.back().y) poly.pop_back();
+  return poly;
+}
 
+// The interior spacing r: opt.spacing, or spacingFactor times the mean edge length.
+double meshSpacing(const std::vector<P2>& poly, const MeshOptions& opt) {
   double perimeter = 0;
   for (size_t i = 0; i < poly.size(); ++i) {
     P2 a = poly[i], b = poly[(i + 1) % poly.size()];
     perimeter += std::hypot(b.x - a.x, b.y - a.y);
   }
-  const double r = opt.spacing > 0 ? opt.spacing
-                                   : opt.spacingFactor * perimeter / static_cast<double>(poly.size());
-  if (!(r > 0) || !std::isfinite(r)) return fail("mesh spacing is not positive");
-  const double boneStep = opt.boneSpacing > 0 ? opt.boneSpacing : 0.5 * r;
-  const double clearance = opt.boundaryClearance * r;
-  res.spacing = r;
+  return opt.spacing > 0 ? opt.spacing : opt.spacingFactor * perimeter / static_cast<double>(poly.size());
+}
 
-  // Joints outside (or on) the boundary are spliced into the nearest edge.
-  {
-    PolygonIndex index(poly, r);
-    struct Splice {
-      int seg;
-      double t;
-      int joint;
-    };
-    std::vector<Splice> splices;
-    std::vector<int> replaceVertex(poly.size(), -1);
-    for (int j = 0; j < nj; ++j) {
-      P2 p{skeleton.joints(j, 0), skeleton.joints(j, 1)};
-      int seg = -1;
-      double t = 0;
-      double d = index.nearest(p, &seg, &t);
-      bool in = index.inside(p);
-      if (!in && d > opt.maxOutside * r)
-        return fail("joint " + std::to_string(j) + " lies " + std::to_string(d) +
-                    " px outside the boundary");
-      if (in && d >= opt.snapDistance * r) continue;
-      // Reuse a boundary vertex when the joint is close to one.
-      P2 a = poly[seg], b = poly[(seg + 1) % poly.size()];
-      double len = std::hypot(b.x - a.x, b.y - a.y);
-      int vtx = -1;
-      if (t * len < 0.25 * r) vtx = seg;
-      else if ((1 - t) * len < 0.25 * r) vtx = static_cast<int>((seg + 1) % poly.size());
-      if (vtx >= 0 && replaceVertex[vtx] < 0) {
-        replaceVertex[vtx] = j;
-      } else {
-        splices.push_back({seg, t, j});
-      }
-      ++res.snappedJoints;
-    }
-    if (res.snappedJoints > 0) {
-      std::sort(splices.begin(), splices.end(), [](const Splice& a, const Splice& b) {
-        return a.seg != b.seg ? a.seg < b.seg : (a.t != b.t ? a.t < b.t : a.joint < b.joint);
-      });
-      std::vector<P2> out;
-      size_t k = 0;
-      for (size_t i = 0; i < poly.size(); ++i) {
-        int rj = replaceVertex[i];
-        out.push_back(rj >= 0 ? P2{skeleton.joints(rj, 0), skeleton.joints(rj, 1)} : poly[i]);
-        for (; k < splices.size() && splices[k].seg == static_cast<int>(i); ++k)
-          out.push_back({skeleton.joints(splices[k].joint, 0), skeleton.joints(splices[k].joint, 1)});
-      }
-      poly.swap(out);
-    }
-  }
+P2 jointAt(const Skeleton& s, int j) { return {s.joints(j, 0), s.joints(j, 1)}; }
 
+// Joints outside (or on) the boundary are spliced into their nearest edge
+// (reusing a boundary vertex a joint is close to), so that each is a vertex
+// of the mesh. Returns the error for a joint far outside, or "".
+std::string spliceJoints(std::vector<P2>& poly, const Skeleton& skeleton, double r, int& snapped) {
   PolygonIndex index(poly, r);
-  double minX = poly[0].x, maxX = poly[0].x, minY = poly[0].y, maxY = poly[0].y;
-  for (auto& p : poly) {
-    minX = std::min(minX, p.x), maxX = std::max(maxX, p.x);
-    minY = std::min(minY, p.y), maxY = std::max(maxY, p.y);
-  }
-  for (int j = 0; j < nj; ++j) {
-    minX = std::min(minX, skeleton.joints(j, 0)), maxX = std::max(maxX, skeleton.joints(j, 0));
-    minY = std::min(minY, skeleton.joints(j, 1)), maxY = std::max(maxY, skeleton.joints(j, 1));
-  }
-
-  // Skeleton points: joints, then bone samples that are inside and clear of the
-  // boundary and of other skeleton points.
-  PointGrid grid(minX, minY, maxX, maxY, r);
-  for (int j = 0; j < nj; ++j) grid.add({skeleton.joints(j, 0), skeleton.joints(j, 1)});
-  std::vector<P2> boneSamples;
-  // Bone chains for the constrained edges: consecutive skeleton points along a
-  // bone (a joint is -1 - j, a bone sample its index), unless a clipped sample
-  // lies between them (the bone leaves the shape there).
-  std::vector<std::pair<int, int>> chainLinks;
-  int clipped = 0;
-  {
-    PointGrid skel(minX, minY, maxX, maxY, boneStep);
-    for (int j = 0; j < nj; ++j) skel.add({skeleton.joints(j, 0), skeleton.joints(j, 1)});
-    for (int b = 0; b < skeleton.boneCount(); ++b) {
-      P2 a{skeleton.joints(skeleton.bones(b, 0), 0), skeleton.joints(skeleton.bones(b, 0), 1)};
-      P2 c{skeleton.joints(skeleton.bones(b, 1), 0), skeleton.joints(skeleton.bones(b, 1), 1)};
-      double len = std::hypot(c.x - a.x, c.y - a.y);
-      int n = static_cast<int>(std::ceil(len / boneStep - 1e-9));
-      int prev = -1 - skeleton.bones(b, 0);
-      bool broken = false;
-      for (int i = 1; i < n; ++i) {
-        double t = static_cast<double>(i) / n;
-        P2 p{a.x + t * (c.x - a.x), a.y + t * (c.y - a.y)};
-        if (!index.inside(p) || index.distance(p, clearance) < clearance) {
-          ++clipped;
-          broken = true;
-          continue;
-        }
-        if (skel.anyWithin(p, 0.5 * boneStep)) continue;
-        skel.add(p);
-        grid.add(p);
-        boneSamples.push_back(p);
-        int here = static_cast<int>(boneSamples.size()) - 1;
-        if (!broken) chainLinks.emplace_back(prev, here);
-        prev = here;
-        broken = false;
-      }
-      if (!broken && len > 0) chainLinks.emplace_back(prev, -1 - skeleton.bones(b, 1));
+  struct Splice {
+    int seg;
+    double t;
+    int joint;
+  };
+  std::vector<Splice> splices;
+  std::vector<int> replaceVertex(poly.size(), -1);
+  for (int j = 0; j < skeleton.jointCount(); ++j) {
+    P2 p = jointAt(skeleton, j);
+    int seg = -1;
+    double t = 0;
+    double d = index.nearest(p, &seg, &t);
+    bool in = index.inside(p);
+    if (!in && d > kMaxOutside * r)
+      return "joint " + std::to_string(j) + " lies " + std::to_string(d) + " px outside the boundary";
+    if (in && d >= kSnapDistance * r) continue;
+    P2 a = poly[seg], b = poly[(seg + 1) % poly.size()];
+    double len = std::hypot(b.x - a.x, b.y - a.y);
+    int vtx = -1;
+    if (t * len < 0.25 * r) vtx = seg;
+    else if ((1 - t) * len < 0.25 * r) vtx = static_cast<int>((seg + 1) % poly.size());
+    if (vtx >= 0 && replaceVertex[vtx] < 0) {
+      replaceVertex[vtx] = j;
+    } else {
+      splices.push_back({seg, t, j});
     }
+    ++snapped;
   }
-  res.boneSamples = static_cast<int>(boneSamples.size());
+  if (snapped == 0) return "";
+  std::sort(splices.begin(), splices.end(), [](const Splice& a, const Splice& b) {
+    return a.seg != b.seg ? a.seg < b.seg : (a.t != b.t ? a.t < b.t : a.joint < b.joint);
+  });
+  std::vector<P2> out;
+  size_t k = 0;
+  for (size_t i = 0; i < poly.size(); ++i) {
+    int rj = replaceVertex[i];
+    out.push_back(rj >= 0 ? jointAt(skeleton, rj) : poly[i]);
+    for (; k < splices.size() && splices[k].seg == static_cast<int>(i); ++k) out.push_back(jointAt(skeleton, splices[k].joint));
+  }
+  poly.swap(out);
+  return "";
+}
 
-  // Poisson-disk interior samples (Bridson), grown from the skeleton points and
-  // restarted from a scan so that every part of the shape is reached.
-  std::vector<P2> samples;
-  {
-    std::mt19937 rng(opt.seed);
-    auto acceptable = [&](P2 p) {
-      return index.inside(p) && index.distance(p, clearance) >= clearance && !grid.anyWithin(p, r);
-    };
-    std::vector<P2> active = grid.points();
-    auto grow = [&]() {
-      while (!active.empty()) {
-        size_t pick = std::min(active.size() - 1, static_cast<size_t>(uniform01(rng) * active.size()));
-        P2 c = active[pick];
-        bool found = false;
-        for (int k = 0; k < opt.poissonAttempts; ++k) {
-          double ang = 2 * M_PI * uniform01(rng);
-          double rad = r * (1.0 + uniform01(rng));
-          P2 p{c.x + rad * std::cos(ang), c.y + rad * std::sin(ang)};
-          if (!acceptable(p)) continue;
-          grid.add(p);
-          samples.push_back(p);
-          active.push_back(p);
-          found = true;
-          break;
-        }
-        if (!found) {
-          active[pick] = active.back();
-          active.pop_back();
-        }
+struct Box {
+  double minX, minY, maxX, maxY;
+};
+
+// The box of the boundary and the joints.
+Box bounds(const std::vector<P2>& poly, const Skeleton& skeleton) {
+  Box b{poly[0].x, poly[0].y, poly[0].x, poly[0].y};
+  for (auto& p : poly) {
+    b.minX = std::min(b.minX, p.x), b.maxX = std::max(b.maxX, p.x);
+    b.minY = std::min(b.minY, p.y), b.maxY = std::max(b.maxY, p.y);
+  }
+  for (int j = 0; j < skeleton.jointCount(); ++j) {
+    b.minX = std::min(b.minX, skeleton.joints(j, 0)), b.maxX = std::max(b.maxX, skeleton.joints(j, 0));
+    b.minY = std::min(b.minY, skeleton.joints(j, 1)), b.maxY = std::max(b.maxY, skeleton.joints(j, 1));
+  }
+  return b;
+}
+
+// Samples along the bones that are inside and clear of the boundary and of
+// other skeleton points, and the chains for the constrained edges:
+// consecutive skeleton points along a bone (a joint is -1 - j, a bone sample
+// its index), unless a clipped sample lies between them (the bone leaves
+// the shape there).
+struct BoneSamples {
+  std::vector<P2> points;
+  std::vector<std::pair<int, int>> links;
+  int clipped = 0;
+};
+
+BoneSamples sampleBones(const Skeleton& skeleton, const PolygonIndex& index, const Box& box, double boneStep,
+                        double clearance, PointGrid& grid) {
+  BoneSamples out;
+  PointGrid skel(box.minX, box.minY, box.maxX, box.maxY, boneStep);
+  for (int j = 0; j < skeleton.jointCount(); ++j) skel.add(jointAt(skeleton, j));
+  for (int b = 0; b < skeleton.boneCount(); ++b) {
+    P2 a = jointAt(skeleton, skeleton.bones(b, 0)), c = jointAt(skeleton, skeleton.bones(b, 1));
+    double len = std::hypot(c.x - a.x, c.y - a.y);
+    int n = static_cast<int>(std::ceil(len / boneStep - 1e-9));
+    int prev = -1 - skeleton.bones(b, 0);
+    bool broken = false;
+    for (int i = 1; i < n; ++i) {
+      double t = static_cast<double>(i) / n;
+      P2 p{a.x + t * (c.x - a.x), a.y + t * (c.y - a.y)};
+      if (!index.inside(p) || index.distance(p, clearance) < clearance) {
+        ++out.clipped;
+        broken = true;
+        continue;
       }
-    };
-    grow();
-    const double step = 0.5 * r;
-    for (double y = minY + 0.5 * step; y < maxY; y += step)
-      for (double x = minX + 0.5 * step; x < maxX; x += step) {
-        P2 p{x, y};
+      if (skel.anyWithin(p, 0.5 * boneStep)) continue;
+      skel.add(p);
+      grid.add(p);
+      out.points.push_back(p);
+      int here = static_cast<int>(out.points.size()) - 1;
+      if (!broken) out.links.emplace_back(prev, here);
+      prev = here;
+      broken = false;
+    }
+    if (!broken && len > 0) out.links.emplace_back(prev, -1 - skeleton.bones(b, 1));
+  }
+  return out;
+}
+
+// Poisson-disk interior samples (Bridson 2007), grown from the points already
+// in grid and restarted from a scan so that every part of the shape is reached.
+std::vector<P2> poissonSamples(const PolygonIndex& index, const Box& box, double r, double clearance, unsigned seed,
+                               PointGrid& grid) {
+  std::vector<P2> samples;
+  std::mt19937 rng(seed);
+  auto acceptable = [&](P2 p) {
+    return index.inside(p) && index.distance(p, clearance) >= clearance && !grid.anyWithin(p, r);
+  };
+  std::vector<P2> active = grid.points();
+  auto grow = [&]() {
+    while (!active.empty()) {
+      size_t pick = std::min(active.size() - 1, static_cast<size_t>(uniform01(rng) * active.size()));
+      P2 c = active[pick];
+      bool found = false;
+      for (int k = 0; k < kPoissonAttempts; ++k) {
+        double ang = 2 * M_PI * uniform01(rng);
+        double rad = r * (1.0 + uniform01(rng));
+        P2 p{c.x + rad * std::cos(ang), c.y + rad * std::sin(ang)};
         if (!acceptable(p)) continue;
         grid.add(p);
         samples.push_back(p);
         active.push_back(p);
-        grow();
+        found = true;
+        break;
       }
-  }
-  res.interiorSamples = static_cast<int>(samples.size());
+      if (!found) {
+        active[pick] = active.back();
+        active.pop_back();
+      }
+    }
+  };
+  grow();
+  const double step = 0.5 * r;
+  for (double y = box.minY + 0.5 * step; y < box.maxY; y += step)
+    for (double x = box.minX + 0.5 * step; x < box.maxX; x += step) {
+      P2 p{x, y};
+      if (!acceptable(p)) continue;
+      grid.add(p);
+      samples.push_back(p);
+      active.push_back(p);
+      grow();
+    }
+  return samples;
+}
 
-  // Constrained Delaunay triangulation.
-  CDT cdt;
+// The boundary (constrained), the joints, the bone samples and the interior
+// samples inserted into cdt, in that order; the joints' and bone samples'
+// vertices.
+struct SkeletonVertices {
+  std::vector<CDT::Vertex_handle> joints, boneSamples;
+};
+
+SkeletonVertices insertPoints(CDT& cdt, const std::vector<P2>& poly, const Skeleton& skeleton,
+                              const std::vector<P2>& boneSamples, const std::vector<P2>& samples) {
+  SkeletonVertices out;
   std::vector<CDT::Vertex_handle> bv;
   bv.reserve(poly.size());
   CDT::Face_handle hint;
@@ -454,61 +478,69 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
     auto a = bv[i], b = bv[(i + 1) % bv.size()];
     if (a != b) cdt.insert_constraint(a, b);
   }
-  std::vector<CDT::Vertex_handle> jv(nj);
-  for (int j = 0; j < nj; ++j) {
-    jv[j] = cdt.insert(CPoint(skeleton.joints(j, 0), skeleton.joints(j, 1)), hint);
-    hint = jv[j]->face();
+  out.joints.resize(skeleton.jointCount());
+  for (int j = 0; j < skeleton.jointCount(); ++j) {
+    out.joints[j] = cdt.insert(CPoint(skeleton.joints(j, 0), skeleton.joints(j, 1)), hint);
+    hint = out.joints[j]->face();
   }
-  std::vector<CDT::Vertex_handle> sv;
-  sv.reserve(boneSamples.size());
+  out.boneSamples.reserve(boneSamples.size());
   for (auto& p : boneSamples) {
-    sv.push_back(cdt.insert(CPoint(p.x, p.y), hint));
-    hint = sv.back()->face();
+    out.boneSamples.push_back(cdt.insert(CPoint(p.x, p.y), hint));
+    hint = out.boneSamples.back()->face();
   }
   for (auto& p : samples) hint = cdt.insert(CPoint(p.x, p.y), hint)->face();
+  return out;
+}
 
-  // Bones as constrained edges: every link of a bone chain that stays inside
-  // the polygon and crosses no other link (bones drawn across each other
-  // would need new vertices at the crossing; those links are left free).
-  {
-    auto pointOf = [&](int id) {
-      return id < 0 ? P2{skeleton.joints(-1 - id, 0), skeleton.joints(-1 - id, 1)} : boneSamples[id];
-    };
-    auto handleOf = [&](int id) { return id < 0 ? jv[-1 - id] : sv[id]; };
-    auto orient = [](P2 a, P2 b, P2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); };
-    auto properCross = [&](P2 a, P2 b, P2 c, P2 d) {
-      double d1 = orient(a, b, c), d2 = orient(a, b, d), d3 = orient(c, d, a), d4 = orient(c, d, b);
-      return ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
-    };
-    const size_t nl = chainLinks.size();
-    std::vector<char> keep(nl, 1);
-    for (size_t i = 0; i < nl; ++i) {
-      P2 a = pointOf(chainLinks[i].first), b = pointOf(chainLinks[i].second);
-      if (handleOf(chainLinks[i].first) == handleOf(chainLinks[i].second)) keep[i] = 0;
-      for (size_t e = 0; keep[i] && e < poly.size(); ++e)
-        if (properCross(a, b, poly[e], poly[(e + 1) % poly.size()])) keep[i] = 0;
-      for (size_t k = 0; keep[i] && k < nl; ++k)
-        if (k != i && properCross(a, b, pointOf(chainLinks[k].first), pointOf(chainLinks[k].second))) keep[i] = 0;
+// Bones as constrained edges: every link of a bone chain that stays inside
+// the polygon and crosses no other link (bones drawn across each other would
+// need new vertices at the crossing; those links are left free). Returns the
+// number inserted.
+int insertBoneConstraints(CDT& cdt, const std::vector<P2>& poly, const Skeleton& skeleton, const BoneSamples& bones,
+                          const SkeletonVertices& vertices) {
+  auto pointOf = [&](int id) { return id < 0 ? jointAt(skeleton, -1 - id) : bones.points[id]; };
+  auto handleOf = [&](int id) { return id < 0 ? vertices.joints[-1 - id] : vertices.boneSamples[id]; };
+  auto orient = [](P2 a, P2 b, P2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); };
+  auto properCross = [&](P2 a, P2 b, P2 c, P2 d) {
+    double d1 = orient(a, b, c), d2 = orient(a, b, d), d3 = orient(c, d, a), d4 = orient(c, d, b);
+    return ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
+  };
+  const auto& links = bones.links;
+  const size_t nl = links.size();
+  std::vector<char> keep(nl, 1);
+  for (size_t i = 0; i < nl; ++i) {
+    P2 a = pointOf(links[i].first), b = pointOf(links[i].second);
+    if (handleOf(links[i].first) == handleOf(links[i].second)) keep[i] = 0;
+    for (size_t e = 0; keep[i] && e < poly.size(); ++e)
+      if (properCross(a, b, poly[e], poly[(e + 1) % poly.size()])) keep[i] = 0;
+    for (size_t k = 0; keep[i] && k < nl; ++k)
+      if (k != i && properCross(a, b, pointOf(links[k].first), pointOf(links[k].second))) keep[i] = 0;
+  }
+  int inserted = 0;
+  for (size_t i = 0; i < nl; ++i)
+    if (keep[i]) {
+      cdt.insert_constraint(handleOf(links[i].first), handleOf(links[i].second));
+      ++inserted;
     }
-    for (size_t i = 0; i < nl; ++i)
-      if (keep[i]) {
-        cdt.insert_constraint(handleOf(chainLinks[i].first), handleOf(chainLinks[i].second));
-        ++res.boneConstraints;
-      }
-  }
+  return inserted;
+}
 
+// Delaunay refinement (CGAL's Delaunay_mesher_2) of the faces inside; the
+// number of Steiner points it added.
+int refineMesh(CDT& cdt, const PolygonIndex& index, double r) {
+  size_t before = cdt.number_of_vertices();
+  Mesher mesher(cdt);
+  mesher.set_criteria(Criteria(kRefineShapeBound, kRefineMaxEdge * r));
+  mesher.init(true);
+  mesher.refine_mesh();
+  const int steiner = static_cast<int>(cdt.number_of_vertices() - before);
   markDomain(cdt, index, 1e-7 * r);
-  if (opt.refine) {
-    size_t before = cdt.number_of_vertices();
-    Mesher mesher(cdt);
-    mesher.set_criteria(Criteria(opt.refineShapeBound, opt.refineMaxEdge > 0 ? opt.refineMaxEdge * r : 0.0));
-    mesher.init(true);
-    mesher.refine_mesh();
-    res.steinerPoints = static_cast<int>(cdt.number_of_vertices() - before);
-    markDomain(cdt, index, 1e-7 * r);
-  }
+  return steiner;
+}
 
-  // Extract faces inside, numbering vertices in first-use order.
+// The faces inside as a mesh, vertices numbered in first-use order, and the
+// joints' vertices. Returns the error, or "".
+std::string extractMesh(const CDT& cdt, const std::vector<CDT::Vertex_handle>& jointHandles, Mesh& m) {
   std::unordered_map<CDT::Vertex_handle, int> vid;
   std::vector<Eigen::Vector2d> verts;
   std::vector<Eigen::Vector3i> faces;
@@ -526,52 +558,55 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
     }
     faces.push_back(tri);
   }
-  if (faces.empty()) return fail("triangulation has no triangle inside the boundary");
-  Mesh& m = res.mesh;
+  if (faces.empty()) return "triangulation has no triangle inside the boundary";
   m.V.resize(static_cast<Eigen::Index>(verts.size()), 2);
   for (size_t i = 0; i < verts.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = verts[i];
   m.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
   for (size_t i = 0; i < faces.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) = faces[i];
-  m.jointVertex.assign(nj, -1);
-  for (int j = 0; j < nj; ++j) {
-    auto it = vid.find(jv[j]);
-    if (it == vid.end()) return fail("joint " + std::to_string(j) + " is not inside the mesh");
+  m.jointVertex.assign(jointHandles.size(), -1);
+  for (size_t j = 0; j < jointHandles.size(); ++j) {
+    auto it = vid.find(jointHandles[j]);
+    if (it == vid.end()) return "joint " + std::to_string(j) + " is not inside the mesh";
     m.jointVertex[j] = it->second;
   }
+  return "";
+}
 
-  // Boundary loop: edges used by one triangle, chained in triangle orientation.
-  {
-    std::map<std::pair<int, int>, int> edgeUse;
-    for (auto& t : faces)
-      for (int i = 0; i < 3; ++i) {
-        int a = t(i), b = t((i + 1) % 3);
-        edgeUse[{std::min(a, b), std::max(a, b)}]++;
-      }
-    std::unordered_map<int, int> nextOf;
-    int start = -1;
-    for (auto& t : faces)
-      for (int i = 0; i < 3; ++i) {
-        int a = t(i), b = t((i + 1) % 3);
-        if (edgeUse[{std::min(a, b), std::max(a, b)}] == 1) {
-          nextOf[a] = b;
-          if (start < 0 || a < start) start = a;
-        }
-      }
-    std::vector<int> loop;
-    for (int v = start; v >= 0 && loop.size() <= nextOf.size();) {
-      loop.push_back(v);
-      auto it = nextOf.find(v);
-      if (it == nextOf.end() || it->second == start) break;
-      v = it->second;
+// The boundary loop: edges used by one triangle, chained in triangle
+// orientation. Returns a warning when they form no single simple loop, or "".
+std::string traceBoundaryLoop(Mesh& m) {
+  std::map<std::pair<int, int>, int> edgeUse;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int i = 0; i < 3; ++i) {
+      int a = m.F(f, i), b = m.F(f, (i + 1) % 3);
+      edgeUse[{std::min(a, b), std::max(a, b)}]++;
     }
-    m.boundaryLoop = Eigen::Map<Eigen::VectorXi>(loop.data(), static_cast<Eigen::Index>(loop.size()));
-    if (loop.size() != nextOf.size()) {
-      res.status = MeshResult::Status::Warning;
-      res.message = "mesh boundary is not one simple loop (" + std::to_string(nextOf.size()) +
-                    " boundary edges, loop of " + std::to_string(loop.size()) + ")";
+  std::unordered_map<int, int> nextOf;
+  int start = -1;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int i = 0; i < 3; ++i) {
+      int a = m.F(f, i), b = m.F(f, (i + 1) % 3);
+      if (edgeUse[{std::min(a, b), std::max(a, b)}] == 1) {
+        nextOf[a] = b;
+        if (start < 0 || a < start) start = a;
+      }
     }
+  std::vector<int> loop;
+  for (int v = start; v >= 0 && loop.size() <= nextOf.size();) {
+    loop.push_back(v);
+    auto it = nextOf.find(v);
+    if (it == nextOf.end() || it->second == start) break;
+    v = it->second;
   }
+  m.boundaryLoop = Eigen::Map<Eigen::VectorXi>(loop.data(), static_cast<Eigen::Index>(loop.size()));
+  if (loop.size() == nextOf.size()) return "";
+  return "mesh boundary is not one simple loop (" + std::to_string(nextOf.size()) + " boundary edges, loop of " +
+         std::to_string(loop.size()) + ")";
+}
 
+// The quality figures of res.mesh and the warnings about them.
+void measureQuality(MeshResult& res, int clippedBoneSamples) {
+  const Mesh& m = res.mesh;
   Eigen::VectorXd angles = triangleMinAngles(m.V, m.F);
   res.minAngleDeg = angles.minCoeff();
   res.meanMinAngleDeg = angles.mean();
@@ -584,10 +619,10 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
     res.message += (res.status == MeshResult::Status::Warning ? "; " : "") + message;
     res.status = MeshResult::Status::Warning;
   };
-  if (clipped > 0) warn(std::to_string(clipped) + " bone samples outside or too near the boundary were dropped");
+  if (clippedBoneSamples > 0)
+    warn(std::to_string(clippedBoneSamples) + " bone samples outside or too near the boundary were dropped");
   // Slivers only where the outline forces them (a spike or a hairline
   // narrower than the spacing): said, since they can stretch when animated.
-  constexpr double kSliverDeg = 5.0;
   const long slivers = (angles.array() < kSliverDeg).count();
   if (slivers > 0) {
     char buf[200];
@@ -597,6 +632,55 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
                   slivers, res.minAngleDeg);
     warn(buf);
   }
+}
+
+}  // namespace
+
+void MeshOptions::check() const {
+  if (!std::isfinite(spacing)) throwBadOption("MeshOptions", "spacing", spacing, "finite");
+  if (spacing <= 0 && !(spacingFactor > 0 && spacingFactor <= 100))
+    throwBadOption("MeshOptions", "spacingFactor", spacingFactor, "in (0, 100]");
+}
+
+MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton, const MeshOptions& opt) {
+  opt.check();
+  MeshResult res;
+  auto fail = [&](const std::string& msg) {
+    res.status = MeshResult::Status::Error;
+    res.message = msg;
+    res.mesh = Mesh{};
+    return res;
+  };
+  if (const std::string p = inputProblem(boundary, skeleton); !p.empty()) return fail(p);
+  std::vector<P2> poly = distinctPoints(boundary);
+  if (poly.size() < 3) return fail("boundary has fewer than 3 distinct points");
+  const double r = meshSpacing(poly, opt);
+  if (!(r > 0) || !std::isfinite(r)) return fail("mesh spacing is not positive");
+  const double clearance = kBoundaryClearance * r;
+  res.spacing = r;
+  if (const std::string p = spliceJoints(poly, skeleton, r, res.snappedJoints); !p.empty()) return fail(p);
+
+  const PolygonIndex index(poly, r);
+  const Box box = bounds(poly, skeleton);
+  PointGrid grid(box.minX, box.minY, box.maxX, box.maxY, r);
+  for (int j = 0; j < skeleton.jointCount(); ++j) grid.add(jointAt(skeleton, j));
+  const BoneSamples bones = sampleBones(skeleton, index, box, kBoneSpacing * r, clearance, grid);
+  res.boneSamples = static_cast<int>(bones.points.size());
+  const std::vector<P2> samples = poissonSamples(index, box, r, clearance, opt.seed, grid);
+  res.interiorSamples = static_cast<int>(samples.size());
+
+  CDT cdt;
+  const SkeletonVertices vertices = insertPoints(cdt, poly, skeleton, bones.points, samples);
+  res.boneConstraints = insertBoneConstraints(cdt, poly, skeleton, bones, vertices);
+  markDomain(cdt, index, 1e-7 * r);
+  if (opt.refine) res.steinerPoints = refineMesh(cdt, index, r);
+
+  if (const std::string p = extractMesh(cdt, vertices.joints, res.mesh); !p.empty()) return fail(p);
+  if (const std::string w = traceBoundaryLoop(res.mesh); !w.empty()) {
+    res.status = MeshResult::Status::Warning;
+    res.message = w;
+  }
+  measureQuality(res, bones.clipped);
   return res;
 }
 

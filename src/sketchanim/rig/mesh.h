@@ -1,11 +1,16 @@
-// Stage 11: the sketch mesh. A constrained Delaunay triangulation (CGAL) of the
-// sketch boundary polygon plus deterministic Poisson-disk interior samples, with
-// every skeleton joint and samples along every bone inserted as vertices (so
-// that the bone handles of the weights, stage 12, are mesh vertices), the
-// bones between them inserted as constrained edges (clipped where a bone
-// leaves the shape; a bone crossing another bone is left unconstrained there),
-// and an optional Delaunay refinement for triangle quality (it may split the
-// bone edges; the new vertices lie on the bone).
+// Stage 11: the sketch mesh. A constrained Delaunay triangulation (CGAL's
+// Constrained_Delaunay_triangulation_2) of the sketch boundary polygon plus
+// deterministic Poisson-disk interior samples (Bridson 2007, "Fast Poisson
+// disk sampling in arbitrary dimensions"), with every skeleton joint and
+// samples along every bone inserted as vertices (so that the bone handles of
+// the weights, stage 12, are mesh vertices), the bones between them inserted
+// as constrained edges (clipped where a bone leaves the shape; a bone
+// crossing another bone is left unconstrained there), and an optional
+// Delaunay refinement for triangle quality (Ruppert 1995, "A Delaunay
+// refinement algorithm for quality 2-dimensional mesh generation"; Shewchuk
+// 2002, "Delaunay refinement algorithms for triangular mesh generation";
+// CGAL's Delaunay_mesher_2). The refinement may split the bone edges; the
+// new vertices lie on the bone.
 //
 // Coordinates are pixels of the sketch image: origin at the top-left pixel
 // corner, x to the right, y down; points are (x, y). Polygons and triangles are
@@ -21,42 +26,24 @@
 namespace sketchanim {
 
 struct MeshOptions {
-  /// Minimum distance between interior Poisson-disk samples in pixels;
-  /// <= 0 means "the mean boundary edge length times spacingFactor".
+  /// Minimum distance between interior Poisson-disk samples in pixels, for a
+  /// caller that wants a given density; <= 0: spacingFactor decides.
   double spacing = 0.0;
-  /// Used when spacing <= 0: spacing = spacingFactor * mean boundary edge length.
-  /// With the default 250-point boundary, 0.7 gives about 1,000-3,000
-  /// vertices for a character whatever the sketch's resolution.
+  /// spacing = spacingFactor * the mean boundary edge length when spacing <=
+  /// 0, so the density follows the boundary's sampling (with its default
+  /// 250 points, 0.7 gives about 1,000-3,000 vertices at any resolution).
   double spacingFactor = 0.7;
-  /// Distance between samples placed along each bone (pixels); <= 0 means
-  /// the interior spacing times 0.5 (bones carry denser samples, so the
-  /// weights' handles are well resolved).
-  double boneSpacing = 0.0;
-  /// Interior samples keep at least boundaryClearance * spacing from the
-  /// boundary (avoids slivers along it). Bone samples closer than this to the
-  /// boundary are dropped (bones that cross the boundary are clipped).
-  double boundaryClearance = 0.5;
-  /// Candidates per active sample in Bridson's algorithm.
-  int poissonAttempts = 30;
-  /// Seed of the sampler (std::mt19937); same input and seed, same mesh.
+  /// Seed of the sampler (std::mt19937): the same input and seed give the
+  /// same mesh, another seed another sampling.
   unsigned seed = 1;
-  /// Run CGAL's Delaunay refinement (Delaunay_mesher_2) after inserting the
-  /// samples. It adds Steiner points (also on the boundary) until every
-  /// triangle's smallest angle is at least ~20.7 degrees or its longest edge is
-  /// below refineMinEdge * spacing (CGAL's termination guarantee).
+  /// Delaunay refinement (CGAL's Delaunay_mesher_2, Ruppert / Shewchuk) for
+  /// triangle quality: Steiner points until every triangle's smallest angle
+  /// is about 20.7 degrees or more and its longest edge at most twice the
+  /// spacing; false keeps the inserted vertices only.
   bool refine = true;
-  /// Shape bound of the refinement, CGAL's B = 1/(4 sin^2(min angle)) style
-  /// bound: 0.125 is a 20.7 degree minimum angle (the largest with a guarantee).
-  double refineShapeBound = 0.125;
-  /// Upper bound on the longest triangle edge after refinement, in units of
-  /// spacing (0 = no size bound; only the angle criterion).
-  double refineMaxEdge = 2.0;
-  /// A joint outside the boundary, or inside but closer than
-  /// snapDistance * spacing to it, is spliced into the nearest boundary edge
-  /// (the boundary moves through the joint) so it is still a mesh vertex.
-  double snapDistance = 1e-3;
-  /// A joint farther than maxOutside * spacing outside the boundary is an error.
-  double maxOutside = 2.0;
+
+  /// Throws std::invalid_argument naming the first field out of range.
+  void check() const;
 };
 
 /// A triangle mesh of the sketch's interior.
@@ -89,7 +76,8 @@ struct MeshResult {
 /// area, closed implicitly) with `skeleton`'s joints (#J) and bones as
 /// vertices. Throws nothing for bad geometry: returns status Error with a
 /// message (fewer than 3 points, non-finite values, zero area, a joint far
-/// outside). Status Warning when some bone samples were clipped.
+/// outside). Status Warning when some bone samples were clipped. Throws
+/// std::invalid_argument when options.check() does.
 MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
                      const MeshOptions& options = {});
 
