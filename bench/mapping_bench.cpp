@@ -69,7 +69,7 @@ void BM_MapSynthBiped300(benchmark::State& state) {
   co.targetPoints = 300;
   const Eigen::MatrixX2d bv = boundaryPolygon(c.frameMask, co), bs = boundaryPolygon(c.sketchMask, co);
   MappingOptions o;
-  o.limbPlacement = state.range(0) != 0;
+  o.limbs.place = state.range(0) != 0;
   for (auto _ : state) benchmark::DoNotOptimize(mapSkeletonToSketch(c.videoSkeleton, bv, bs, o).mapped.joints.data());
   state.counters["points"] = static_cast<double>(bv.rows() + bs.rows()) / 2;
 }

@@ -48,87 +48,33 @@
 namespace sketchanim {
 
 struct MappingOptions {
+  /// Step 1, shape matching B_v -> B_s: the matcher and its tuning.
   ShapeMatchOptions match;
-  /// Video joints outside B_v are moved this far (pixels) inside it.
-  double videoInsideDepth = 0.5;
-  /// Mapped joints outside B_s are moved at least this far (pixels) inside ...
-  double sketchInsideDepth = 1.0;
-  /// ... and on along the inward normal up to the medial ridge (true), at most
-  /// sketchRidgeMaxFraction times B_s's bounding-box diagonal.
-  bool sketchToRidge = true;
-  double sketchRidgeMaxFraction = 0.05;
-  /// Run the initial pose matching (Eq. 2); false leaves poseMatched == mapped.
+  /// Step 5, the initial pose matching (Eq. 2); false leaves poseMatched ==
+  /// mapped, for a caller that poses the sketch itself.
   bool poseMatch = true;
-  /// Limb placement (step 4 above); false keeps the MVC joints.
-  bool limbPlacement = true;
-  /// A protrusion of B_s must rise this much (fraction of B_s's bounding-box
-  /// diagonal) in geodesic distance from the root above the lower of the two
-  /// saddles around it along B_s (its prominence) ...
-  double limbMinProminence = 0.04;
-  /// ... and at least this many times its own half-width at the tip.
-  double limbMinElongation = 1.0;
-  /// Assignment costs, in fractions of the diagonal: a limb matched to a
-  /// protrusion costs the distance from its MVC leaf to the placed leaf; a
-  /// limb left out costs limbSkipCost (it keeps its MVC joints), a protrusion
-  /// left out protrusionSkipCost.
-  double limbSkipCost = 0.75;
-  double protrusionSkipCost = 0.02;
-  /// The sketch limb (leaf to the base joint, along the medial path) must be
-  /// within this factor of the video limb's length times the size ratio
-  /// sqrt(area B_s / area B_v); |log ratio| is added at limbLengthWeight.
-  double limbMaxLengthRatio = 2.0;
-  double limbLengthWeight = 0.1;
-  /// A leaf that MVC already put within this many half-widths of a
-  /// protrusion's medial path (the limb part, tip to saddle) is in that limb:
-  /// assigning it there costs little (below) and its limb keeps the MVC joints.
-  double limbKeepWidths = 2.0;
-  /// ... costs the distance from the MVC leaf to the protrusion's leaf (fraction of
-  /// the diagonal) times this instead of 0 (ties between nearby protrusions).
-  double limbKeepWeight = 0.1;
-  /// A placed limb's first joint (shoulder, hip) moves along the medial path
-  /// too (true), or keeps its MVC place (false).
-  bool limbMoveFirst = true;
-  /// A limb that keeps its MVC joints has its joints between the first and
-  /// the leaf (elbow, knee) moved onto the protrusion's medial path (limb
-  /// part) when within limbSnapWidths body half-widths of it.
-  bool limbSnapInterior = true;
-  double limbSnapWidths = 0.5;
-  /// ... also for two limbs sharing a protrusion.
-  bool limbShareMoveFirst = false;
-  /// Two sibling limbs whose video chains cross each other, assigned to two
-  /// separate protrusions, swap them when the segments from their MVC first
-  /// joints to the protrusions' leaves cross (legs crossing in the video,
-  /// drawn apart in the sketch); the swapped limbs are then placed.
-  bool limbUncross = true;
-  /// A limb of three or more joints left without a protrusion (drawn fused
-  /// to the body) goes along B_s from its first joint, away from its base
-  /// joint, a limb half-width inside (true), or keeps its MVC joints.
-  bool limbFusedAlongSide = true;
-  /// ... over the length of its placed sibling limb (the other arm), when
-  /// there is one, rather than the video's times the size ratio.
-  bool limbFusedSiblingLength = true;
-  /// The limbs' cyclic order: leafCycle with this reach.
-  double limbOrderReach = 0.35;
-  /// Two sibling limbs (same base joint, next to each other in the cycle, as
-  /// many joints and at least two, video lengths within a factor 1.5) may
-  /// share one protrusion (legs drawn fused) at this extra cost (< 0: never);
-  /// they are then placed side by side in it.
-  double limbShareCost = 0.3;
-  /// ... only when the protrusion's cross-section
-  /// (Protrusion::sectionHalfWidth) is at least this many times a single
-  /// limb's half-width: the smaller of the two video leaves' larger depth
-  /// inside B_v (times the size ratio) and the lower quartile of the
-  /// bodyHalfWidth of the sketch's protrusions (a protrusion as wide as two limbs) ...
-  double limbShareWidthRatio = 1.6;
-  /// ... and its prominence at least this many times its sectionHalfWidth
-  /// (elongated like a pair of legs, not a round blob like a canopy).
-  double limbShareMinElongation = 2.0;
-  /// Shared limbs go this fraction of the way from the middle of the
-  /// protrusion's cross-section to its side (0.5: the middle of their half).
-  double limbShareOffset = 0.5;
-  /// Raster resolution (cells on the longest side of B_s's box) of the
-  /// distance fields behind limb placement.
-  int limbGridCells = 160;
+  /// Step 4, limb placement.
+  struct Limbs {
+    /// Place the limbs in the sketch's protrusions, for poses MVC cannot
+    /// map (a limb folded against the body in the video); false keeps the
+    /// MVC joints.
+    bool place = true;
+    /// Two sibling limbs whose video chains cross (legs crossing in a
+    /// walking side view), assigned to two protrusions, swap them when the
+    /// segments from their MVC first joints to the protrusions' leaves cross.
+    bool uncross = true;
+    /// A limb of three or more joints left without a protrusion (an arm
+    /// drawn against the body) runs from its first joint along B_s, a limb
+    /// half-width inside, rather than keeping its scattered MVC joints.
+    bool fusedAlongSide = true;
+    /// Extra cost (fraction of B_s's diagonal) of two sibling limbs sharing
+    /// one protrusion (legs drawn fused), against placing one and skipping
+    /// the other; < 0: never shared.
+    double shareCost = 0.3;
+  } limbs;
+
+  /// Throws std::invalid_argument naming the first field out of range.
+  void check() const;
 };
 
 /// A protrusion of the sketch boundary found by limb placement.
@@ -153,10 +99,10 @@ struct Protrusion {
 };
 
 /// Protrusions of polygon B_s (#P by 2, positive area) seen from root (inside
-/// B_s): see MappingOptions::limbMinProminence / limbMinElongation. In
-/// increasing vertex order.
-std::vector<Protrusion> findProtrusions(const Eigen::MatrixX2d& sketchBoundary, const Eigen::Vector2d& root,
-                                        const MappingOptions& options = {});
+/// B_s): peaks of the geodesic distance from the root along B_s that rise
+/// above the lower of their two saddles by 4% of B_s's bounding-box diagonal
+/// and by at least their half-width at the tip. In increasing vertex order.
+std::vector<Protrusion> findProtrusions(const Eigen::MatrixX2d& sketchBoundary, const Eigen::Vector2d& root);
 
 /// The leaves of a tree skeleton (degree-1 joints other than root) in the
 /// cyclic order a walk around the drawn tree meets them, the same direction
@@ -197,7 +143,8 @@ struct MappingResult {
 
 /// The whole mapping. video: the video skeleton (valid tree) in the frame's
 /// pixels; videoBoundary B_v (#Pv by 2) and sketchBoundary B_s (#Ps by 2).
-/// Never throws for bad data: status Failed with a message instead.
+/// Never throws for bad data: status Failed with a message instead; throws
+/// std::invalid_argument when options.check() does.
 MappingResult mapSkeletonToSketch(const Skeleton& video, const Eigen::MatrixX2d& videoBoundary,
                                   const Eigen::MatrixX2d& sketchBoundary, const MappingOptions& options = {});
 

@@ -291,7 +291,7 @@ TEST(Mapping, FoldedVideoArmGoesIntoTheSketchArm) {
   const Eigen::MatrixX2d bv = bodyWithBump(), bs = bodyWithArm();
   const Skeleton k = foldedArmSkeleton();
   MappingOptions off;
-  off.limbPlacement = false;
+  off.limbs.place = false;
   const MappingResult a = mapSkeletonToSketch(k, bv, bs, off);
   ASSERT_NE(a.status, MappingStatus::Failed) << a.message;
   EXPECT_LT(a.mapped.joints(4, 0), 200.0);
@@ -321,7 +321,7 @@ TEST(Mapping, LimbAlreadyInPlaceKeepsItsMvcJoints) {
   k.joints.row(3) << 240, 125;
   k.joints.row(4) << 285, 125;
   MappingOptions off;
-  off.limbPlacement = false;
+  off.limbs.place = false;
   const MappingResult a = mapSkeletonToSketch(k, bv, bs, off);
   const MappingResult r = mapSkeletonToSketch(k, bv, bs);
   ASSERT_NE(r.status, MappingStatus::Failed);
@@ -382,7 +382,7 @@ TEST(Mapping, FusedSketchLegsTakeBothVideoLegsSideBySide) {
   for (int j : {3, 6}) EXPECT_GT(r.mapped.joints(j, 1), 255.0) << j;
   // Not shared when sharing is off.
   MappingOptions o;
-  o.limbShareCost = -1;
+  o.limbs.shareCost = -1;
   const MappingResult n = mapSkeletonToSketch(k, bv, bs, o);
   EXPECT_FALSE(n.leafProtrusion[4] >= 0 && n.leafProtrusion[4] == n.leafProtrusion[7]);
 }
@@ -449,7 +449,7 @@ TEST(Mapping, CrossedVideoLegsTakeTheirHipsSidesInSeparateSketchLegs) {
   for (int j = 0; j < 8; ++j) EXPECT_TRUE(insidePolygon(bs, r.mapped.joints.row(j).transpose())) << j;
   // Off: the ankles stay where MVC put them, crossed over.
   MappingOptions o;
-  o.limbUncross = false;
+  o.limbs.uncross = false;
   const MappingResult n = mapSkeletonToSketch(k, bv, bs, o);
   EXPECT_GT(n.mapped.joints(4, 0), mid + 20);
   // Legs that do not cross in the video are left alone.
@@ -483,7 +483,7 @@ TEST(Mapping, ArmFusedToTheSketchBodyHangsAlongItsSide) {
   for (int j = 0; j < 6; ++j) EXPECT_TRUE(insidePolygon(bs, r.mapped.joints.row(j).transpose())) << j;
   // Off: MVC leaves the hand at shoulder height.
   MappingOptions o;
-  o.limbFusedAlongSide = false;
+  o.limbs.fusedAlongSide = false;
   const MappingResult n = mapSkeletonToSketch(k, bv, bs, o);
   EXPECT_LT(n.mapped.joints(5, 1), 160.0) << n.mapped.joints.row(5);
 }
