@@ -16,6 +16,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "sketchanim/core/option_check.h"
+
 namespace sketchanim {
 
 // ---------------------------------------------------------------------------
@@ -734,135 +736,166 @@ struct MotionParams {
   std::string variant;
 };
 
+// One instant of a motion, what the poses below read: the rig, u in [0, 1]
+// over the video, the cycle angle w, the amplitude A and the character's
+// height L. set(p, joint, delta) turns a joint's local angle.
+struct MotionInstant {
+  const Rig& r;
+  const MotionParams& mp;
+  double u, w, A, L;
+  void set(Pose& p, const std::string& n, double delta) const { p.local[r.idx(n)] += delta; }
+};
+
+// Biped walk in three-quarter view: shoulders and hips turn towards the body
+// axis, legs and arms swing in opposition.
+void bipedWalk(const MotionInstant& m, Pose& p) {
+  const Rig& r = m.r;
+  const double w = m.w, A = m.A;
+  double dirx = m.mp.travel >= 0 ? 1.0 : -1.0;  // forward: +x swings legs to smaller angles
+  double sl = std::sin(w), sr = std::sin(w + kPi);
+  int ls = r.idx("l_shoulder"), rs = r.idx("r_shoulder"), lh = r.idx("l_hip"), rh = r.idx("r_hip");
+  double up = r.rest[r.idx("neck")];
+  p.local[ls] += 0.45 * (kPi / 2 - up - p.local[ls]);
+  p.local[rs] += 0.45 * (kPi / 2 - up - p.local[rs]);
+  p.local[lh] += 0.4 * (kPi / 2 - p.local[lh]);
+  p.local[rh] += 0.4 * (kPi / 2 - p.local[rh]);
+  m.set(p, "l_knee", -dirx * 0.36 * A * sl);
+  m.set(p, "r_knee", -dirx * 0.36 * A * sr);
+  m.set(p, "l_ankle", dirx * 0.45 * A * std::max(0.0, std::sin(w + kPi / 2)));
+  m.set(p, "r_ankle", dirx * 0.45 * A * std::max(0.0, std::sin(w + kPi * 1.5)));
+  m.set(p, "l_elbow", dirx * 0.55 * A * sl);
+  m.set(p, "r_elbow", dirx * 0.55 * A * sr);
+  m.set(p, "l_wrist", -dirx * 0.35 * A * (0.6 + 0.4 * sl));
+  m.set(p, "r_wrist", -dirx * 0.35 * A * (0.6 + 0.4 * sr));
+  m.set(p, "head", 0.06 * std::sin(w * 2));
+  p.root.y() = -0.025 * m.L * std::abs(std::cos(w));
+}
+
+// Quadruped gait: trot = diagonal pairs, walk = four beats.
+void quadrupedGait(const MotionInstant& m, Pose& p) {
+  const double w = m.w, A = m.A;
+  bool trot = m.mp.motion == SynthMotion::Trot;
+  const char* legs[4] = {"fl", "fr", "rl", "rr"};
+  double ph[4] = {0, kPi, trot ? kPi : kPi * 1.5, trot ? 0 : kPi * 0.5};
+  for (int i = 0; i < 4; ++i) {
+    bool front = i < 2;
+    double s = std::sin(w + ph[i]);
+    std::string n = legs[i];
+    m.set(p, n + "_knee", -0.45 * A * s);
+    double bend = std::max(0.0, std::sin(w + ph[i] + kPi / 2));
+    m.set(p, n + "_foot", (front ? 0.7 : -0.6) * A * bend);
+  }
+  m.set(p, "head", 0.12 * std::sin(w * 2));
+  m.set(p, "tail", 0.25 * std::sin(w));
+  p.root.y() = -0.02 * m.L * std::abs(std::cos(w));
+}
+
+// Near (right) arm raised and waving; the other arm swings gently.
+void wave(const MotionInstant& m, Pose& p) {
+  const Rig& r = m.r;
+  const double w = m.w, A = m.A;
+  double s = std::sin(w);
+  double raise = std::min(1.0, m.u * 6.0);  // raise the arm during the first sixth
+  int re = r.idx("r_elbow"), rw = r.idx("r_wrist");
+  double target = -kPi / 2 + 0.55;  // upper arm up and out
+  double restAbs = r.rest[re] + r.rest[r.idx("r_shoulder")] + r.rest[r.idx("neck")];
+  p.local[re] += raise * (target - restAbs) + raise * 0.15 * A * s;
+  p.local[rw] = (1 - raise) * r.rest[rw] + raise * (-0.5 - 0.55 * A * s);
+  m.set(p, "l_elbow", 0.15 * std::sin(w * 0.5));
+  m.set(p, "head", 0.1 * std::sin(w * 0.5));
+  m.set(p, "l_knee", 0.05 * std::sin(w * 0.5));
+}
+
+// Jumps: crouch, flight, landing per cycle; a biped, a quadruped, or a lamp's
+// hop (fold then stretch).
+void jump(const MotionInstant& m, Pose& p) {
+  const Rig& r = m.r;
+  const double A = m.A, L = m.L;
+  double ph = std::fmod(m.mp.cycles * m.u, 1.0);  // 0..1 per jump
+  double crouch = 0, air = 0;
+  if (ph < 0.3) crouch = std::sin(ph / 0.3 * kPi);
+  else if (ph < 0.8) air = std::sin((ph - 0.3) / 0.5 * kPi);
+  else crouch = 0.6 * std::sin((ph - 0.8) / 0.2 * kPi);
+  if (m.mp.variant == "biped") {
+    m.set(p, "l_knee", 0.55 * A * crouch - 0.1 * air);
+    m.set(p, "l_ankle", -1.0 * A * crouch);
+    m.set(p, "r_knee", -0.55 * A * crouch + 0.1 * air);
+    m.set(p, "r_ankle", 1.0 * A * crouch);
+    m.set(p, "l_elbow", 1.4 * A * air - 0.3 * crouch);
+    m.set(p, "r_elbow", -1.4 * A * air + 0.3 * crouch);
+    m.set(p, "l_wrist", -0.4 * air);
+    m.set(p, "r_wrist", 0.4 * air);
+    double legLen = r.length[r.idx("l_knee")] + r.length[r.idx("l_ankle")];
+    p.root.y() = 0.25 * legLen * crouch - 0.45 * L * air;
+  } else if (m.mp.variant == "quadruped") {
+    for (std::string n : {"fl", "fr"}) {
+      m.set(p, n + "_knee", -0.6 * A * air + 0.3 * crouch);
+      m.set(p, n + "_foot", 0.9 * A * crouch + 0.5 * air);
+    }
+    for (std::string n : {"rl", "rr"}) {
+      m.set(p, n + "_knee", 0.6 * A * air - 0.3 * crouch);
+      m.set(p, n + "_foot", -0.8 * A * crouch);
+    }
+    m.set(p, "tail", -0.4 * air);
+    m.set(p, "neck", -0.15 * air + 0.1 * crouch);
+    p.root.y() = 0.12 * L * crouch - 0.4 * L * air;
+    p.rotation += -0.12 * air * (m.mp.travel >= 0 ? 1 : -1);
+  } else {
+    m.set(p, "elbow", -0.5 * A * crouch + 0.2 * air);
+    m.set(p, "neck", 0.9 * A * crouch - 0.3 * air);
+    m.set(p, "shade", -0.4 * A * crouch + 0.3 * air);
+    p.root.y() = -0.45 * L * air;
+  }
+}
+
+// Swaying in place: a biped rocks, a quadruped nods and wags, an inanimate
+// chain bends more up the chain with a lag per hop from the root.
+void sway(const MotionInstant& m, Pose& p) {
+  const Rig& r = m.r;
+  const double w = m.w, A = m.A;
+  if (m.mp.variant == "biped") {
+    double s = std::sin(w);
+    p.rotation += 0.08 * A * s;
+    m.set(p, "head", -0.15 * A * s);
+    m.set(p, "l_elbow", 0.5 * A * std::sin(w + 0.4));
+    m.set(p, "r_elbow", 0.5 * A * std::sin(w + 0.4));
+    m.set(p, "l_wrist", 0.3 * A * std::sin(w + 1.0));
+    m.set(p, "r_wrist", 0.3 * A * std::sin(w + 1.0));
+    m.set(p, "l_knee", -0.12 * A * s);
+    m.set(p, "r_knee", -0.12 * A * s);
+  } else if (m.mp.variant == "quadruped") {
+    m.set(p, "neck", 0.35 * A * std::sin(w));
+    m.set(p, "head", 0.4 * A * std::sin(w + 0.8));
+    m.set(p, "tail", 0.6 * A * std::sin(w * 2));
+    m.set(p, "fl_knee", 0.1 * std::sin(w));
+    m.set(p, "rr_knee", -0.1 * std::sin(w));
+  } else {
+    for (int j = 0; j < r.count(); ++j) {
+      if (r.parent[j] < 0) continue;
+      int hops = 0;
+      for (int k = j; r.parent[k] >= 0; k = r.parent[k]) ++hops;
+      double amp = (m.mp.variant == "lamp" ? 0.3 : 0.12 + 0.08 * hops) * A;
+      p.local[j] += amp * std::sin(w - 0.6 * hops);
+    }
+  }
+}
+
 Pose motionPose(const Character& ch, const MotionParams& mp, double f) {
-  const Rig& r = ch.rig;
   Pose p;
-  p.local = r.rest;
-  double u = mp.frames > 1 ? f / (mp.frames - 1) : 0.0;  // 0..1 over the video
-  double w = 2 * kPi * mp.cycles * u + mp.phase;
-  double A = mp.amp;
-  auto set = [&](const std::string& n, double delta) { p.local[r.idx(n)] += delta; };
-  double L = ch.charHeight;
+  p.local = ch.rig.rest;
+  const double u = mp.frames > 1 ? f / (mp.frames - 1) : 0.0;
+  const MotionInstant m{ch.rig, mp, u, 2 * kPi * mp.cycles * u + mp.phase, mp.amp, ch.charHeight};
   switch (mp.motion) {
     case SynthMotion::Walk:
     case SynthMotion::Trot:
-      if (mp.variant == "biped") {
-        double dirx = mp.travel >= 0 ? 1.0 : -1.0;  // forward: +x swings legs to smaller angles
-        double sl = std::sin(w), sr = std::sin(w + kPi);
-        // Three-quarter view: shoulders and hips turn towards the body axis.
-        int ls = r.idx("l_shoulder"), rs = r.idx("r_shoulder"), lh = r.idx("l_hip"), rh = r.idx("r_hip");
-        double up = r.rest[r.idx("neck")];
-        p.local[ls] += 0.45 * (kPi / 2 - up - p.local[ls]);
-        p.local[rs] += 0.45 * (kPi / 2 - up - p.local[rs]);
-        p.local[lh] += 0.4 * (kPi / 2 - p.local[lh]);
-        p.local[rh] += 0.4 * (kPi / 2 - p.local[rh]);
-        set("l_knee", -dirx * 0.36 * A * sl);
-        set("r_knee", -dirx * 0.36 * A * sr);
-        set("l_ankle", dirx * 0.45 * A * std::max(0.0, std::sin(w + kPi / 2)));
-        set("r_ankle", dirx * 0.45 * A * std::max(0.0, std::sin(w + kPi * 1.5)));
-        set("l_elbow", dirx * 0.55 * A * sl);
-        set("r_elbow", dirx * 0.55 * A * sr);
-        set("l_wrist", -dirx * 0.35 * A * (0.6 + 0.4 * sl));
-        set("r_wrist", -dirx * 0.35 * A * (0.6 + 0.4 * sr));
-        set("head", 0.06 * std::sin(w * 2));
-        p.root.y() = -0.025 * L * std::abs(std::cos(w));
-      } else {  // quadruped: trot = diagonal pairs, walk = four beats
-        bool trot = mp.motion == SynthMotion::Trot;
-        const char* legs[4] = {"fl", "fr", "rl", "rr"};
-        double ph[4] = {0, kPi, trot ? kPi : kPi * 1.5, trot ? 0 : kPi * 0.5};
-        for (int i = 0; i < 4; ++i) {
-          bool front = i < 2;
-          double s = std::sin(w + ph[i]);
-          std::string n = legs[i];
-          set(n + (front ? "_knee" : "_knee"), -0.45 * A * s);
-          double bend = std::max(0.0, std::sin(w + ph[i] + kPi / 2));
-          set(n + "_foot", (front ? 0.7 : -0.6) * A * bend);
-        }
-        set("head", 0.12 * std::sin(w * 2));
-        set("tail", 0.25 * std::sin(w));
-        p.root.y() = -0.02 * L * std::abs(std::cos(w));
-      }
+      if (mp.variant == "biped")
+        bipedWalk(m, p);
+      else
+        quadrupedGait(m, p);
       break;
-    case SynthMotion::Wave: {
-      // Near (right) arm raised and waving; the other arm swings gently.
-      double s = std::sin(w);
-      double raise = std::min(1.0, u * 6.0);  // raise the arm during the first sixth
-      int re = r.idx("r_elbow"), rw = r.idx("r_wrist");
-      double target = -kPi / 2 + 0.55;  // upper arm up and out
-      double restAbs = r.rest[re] + r.rest[r.idx("r_shoulder")] + r.rest[r.idx("neck")];
-      p.local[re] += raise * (target - restAbs) + raise * 0.15 * A * s;
-      p.local[rw] = (1 - raise) * r.rest[rw] + raise * (-0.5 - 0.55 * A * s);
-      set("l_elbow", 0.15 * std::sin(w * 0.5));
-      set("head", 0.1 * std::sin(w * 0.5));
-      set("l_knee", 0.05 * std::sin(w * 0.5));
-      break;
-    }
-    case SynthMotion::Jump: {
-      double ph = std::fmod(mp.cycles * u, 1.0);  // 0..1 per jump
-      double crouch = 0, air = 0;
-      if (ph < 0.3) crouch = std::sin(ph / 0.3 * kPi);
-      else if (ph < 0.8) air = std::sin((ph - 0.3) / 0.5 * kPi);
-      else crouch = 0.6 * std::sin((ph - 0.8) / 0.2 * kPi);
-      if (mp.variant == "biped") {
-        set("l_knee", 0.55 * A * crouch - 0.1 * air);
-        set("l_ankle", -1.0 * A * crouch);
-        set("r_knee", -0.55 * A * crouch + 0.1 * air);
-        set("r_ankle", 1.0 * A * crouch);
-        set("l_elbow", 1.4 * A * air - 0.3 * crouch);
-        set("r_elbow", -1.4 * A * air + 0.3 * crouch);
-        set("l_wrist", -0.4 * air);
-        set("r_wrist", 0.4 * air);
-        double legLen = r.length[r.idx("l_knee")] + r.length[r.idx("l_ankle")];
-        p.root.y() = 0.25 * legLen * crouch - 0.45 * L * air;
-      } else if (mp.variant == "quadruped") {
-        for (std::string n : {"fl", "fr"}) {
-          set(n + "_knee", -0.6 * A * air + 0.3 * crouch);
-          set(n + "_foot", 0.9 * A * crouch + 0.5 * air);
-        }
-        for (std::string n : {"rl", "rr"}) {
-          set(n + "_knee", 0.6 * A * air - 0.3 * crouch);
-          set(n + "_foot", -0.8 * A * crouch);
-        }
-        set("tail", -0.4 * air);
-        set("neck", -0.15 * air + 0.1 * crouch);
-        p.root.y() = 0.12 * L * crouch - 0.4 * L * air;
-        p.rotation += -0.12 * air * (mp.travel >= 0 ? 1 : -1);
-      } else {  // lamp hop: fold then stretch
-        set("elbow", -0.5 * A * crouch + 0.2 * air);
-        set("neck", 0.9 * A * crouch - 0.3 * air);
-        set("shade", -0.4 * A * crouch + 0.3 * air);
-        p.root.y() = -0.45 * L * air;
-      }
-      break;
-    }
-    case SynthMotion::Sway:
-      if (mp.variant == "biped") {
-        double s = std::sin(w);
-        p.rotation += 0.08 * A * s;
-        set("head", -0.15 * A * s);
-        set("l_elbow", 0.5 * A * std::sin(w + 0.4));
-        set("r_elbow", 0.5 * A * std::sin(w + 0.4));
-        set("l_wrist", 0.3 * A * std::sin(w + 1.0));
-        set("r_wrist", 0.3 * A * std::sin(w + 1.0));
-        set("l_knee", -0.12 * A * s);
-        set("r_knee", -0.12 * A * s);
-      } else if (mp.variant == "quadruped") {
-        set("neck", 0.35 * A * std::sin(w));
-        set("head", 0.4 * A * std::sin(w + 0.8));
-        set("tail", 0.6 * A * std::sin(w * 2));
-        set("fl_knee", 0.1 * std::sin(w));
-        set("rr_knee", -0.1 * std::sin(w));
-      } else {
-        // Bending that grows up the chain, with a lag per hop from the root.
-        for (int j = 0; j < r.count(); ++j) {
-          if (r.parent[j] < 0) continue;
-          int hops = 0;
-          for (int k = j; r.parent[k] >= 0; k = r.parent[k]) ++hops;
-          double amp = (mp.variant == "lamp" ? 0.3 : 0.12 + 0.08 * hops) * A;
-          p.local[j] += amp * std::sin(w - 0.6 * hops);
-        }
-      }
-      break;
+    case SynthMotion::Wave: wave(m, p); break;
+    case SynthMotion::Jump: jump(m, p); break;
+    case SynthMotion::Sway: sway(m, p); break;
   }
   p.trans = Vec2(mp.travel * u, mp.drift * u);
   p.scale = mp.scaleFrom + (mp.scaleTo - mp.scaleFrom) * u;
@@ -1348,193 +1381,213 @@ namespace {
 cv::Mat coverageAndLabels(const SynthCase& c, int frame, cv::Mat* labels, bool wantCoverage, const Affine& camera);
 }  // namespace
 
-SynthCase makeSynthCase(const SynthOptions& opt) {
-  auto checkSize = [](const std::optional<int>& v, const char* what) {
-    if (v && (*v < 64 || *v > 2048)) throw std::invalid_argument(std::string(what) + " must be in 64..2048");
-  };
-  checkSize(opt.videoWidth, "video width");
-  checkSize(opt.videoHeight, "video height");
-  checkSize(opt.sketchSide, "sketch side");
-  if (opt.frames && (*opt.frames < 2 || *opt.frames > 10000)) throw std::invalid_argument("frames must be in 2..10000");
-  if (opt.fps && !(*opt.fps > 0 && *opt.fps <= 240)) throw std::invalid_argument("fps must be in (0, 240]");
-  if (opt.supersample < 1 || opt.supersample > 4) throw std::invalid_argument("supersample must be in 1..4");
-  if (opt.background && (*opt.background < 0 || *opt.background > 3)) throw std::invalid_argument("background must be 0..3");
+namespace {
 
-  Rng rng(mix64(opt.seed) ^ (static_cast<std::uint64_t>(opt.kind) + 1) * 0x2545F4914F6CDD1Dull);
-  SynthCase c;
-  c.options = opt;
-  c.kind = opt.kind;
-  auto scene = std::make_shared<SynthScene>();
-  scene->ss = opt.supersample;
-  int ss = opt.supersample;
+// makeSynthCase's phases, in the order they draw from the case's random
+// numbers (the order is part of the output: the same seed, the same case).
+class CaseBuilder {
+ public:
+  explicit CaseBuilder(const SynthOptions& opt)
+      : opt_(opt), rng_(mix64(opt.seed) ^ (static_cast<std::uint64_t>(opt.kind) + 1) * 0x2545F4914F6CDD1Dull),
+        scene_(std::make_shared<SynthScene>()), ss_(opt.supersample) {
+    c_.options = opt;
+    c_.kind = opt.kind;
+    scene_->ss = opt.supersample;
+  }
 
-  // Variant and motion.
-  if (opt.kind == SynthKind::Biped) c.variant = "biped";
-  else if (opt.kind == SynthKind::Quadruped) c.variant = "quadruped";
-  else {
-    static const char* vs[3] = {"lamp", "tree", "plant"};
-    std::string v = vs[rng.integer(0, 2)];
-    if (opt.inanimateVariant) {
-      v = *opt.inanimateVariant;
-      if (v != "lamp" && v != "tree" && v != "plant") throw std::invalid_argument("unknown inanimate variant '" + v + "'");
+  SynthCase build() {
+    chooseVariantAndMotion();
+    drawVideoParameters();
+    buildCharacters();
+    drawMotion();
+    placeVideoCharacter();
+    placeSketchCharacter();
+    makeTexturesAndBackground();
+    drawSketch();
+    c_.scene = scene_;
+    renderVideoTruth();
+    driveSketchByTruth();
+    return std::move(c_);
+  }
+
+ private:
+  // The inanimate variant and the motion (drawn, or as given: it must suit the kind).
+  void chooseVariantAndMotion() {
+    if (opt_.kind == SynthKind::Biped) c_.variant = "biped";
+    else if (opt_.kind == SynthKind::Quadruped) c_.variant = "quadruped";
+    else {
+      static const char* vs[3] = {"lamp", "tree", "plant"};
+      std::string v = vs[rng_.integer(0, 2)];
+      if (opt_.inanimateVariant) v = *opt_.inanimateVariant;
+      c_.variant = v;
     }
-    c.variant = v;
+    std::vector<SynthMotion> allowed;
+    if (opt_.kind == SynthKind::Biped) allowed = {SynthMotion::Walk, SynthMotion::Wave, SynthMotion::Jump, SynthMotion::Sway};
+    else if (opt_.kind == SynthKind::Quadruped) allowed = {SynthMotion::Trot, SynthMotion::Walk, SynthMotion::Jump, SynthMotion::Sway};
+    else if (c_.variant == "lamp") allowed = {SynthMotion::Sway, SynthMotion::Jump};
+    else allowed = {SynthMotion::Sway};
+    c_.motion = allowed[rng_.integer(0, static_cast<int>(allowed.size()) - 1)];
+    if (opt_.motion) {
+      if (std::find(allowed.begin(), allowed.end(), *opt_.motion) == allowed.end())
+        throw std::invalid_argument("motion '" + synthMotionName(*opt_.motion) + "' does not suit " + c_.variant);
+      c_.motion = *opt_.motion;
+    }
   }
-  std::vector<SynthMotion> allowed;
-  if (opt.kind == SynthKind::Biped) allowed = {SynthMotion::Walk, SynthMotion::Wave, SynthMotion::Jump, SynthMotion::Sway};
-  else if (opt.kind == SynthKind::Quadruped) allowed = {SynthMotion::Trot, SynthMotion::Walk, SynthMotion::Jump, SynthMotion::Sway};
-  else if (c.variant == "lamp") allowed = {SynthMotion::Sway, SynthMotion::Jump};
-  else allowed = {SynthMotion::Sway};
-  c.motion = allowed[rng.integer(0, static_cast<int>(allowed.size()) - 1)];
-  if (opt.motion) {
-    if (std::find(allowed.begin(), allowed.end(), *opt.motion) == allowed.end())
-      throw std::invalid_argument("motion '" + synthMotionName(*opt.motion) + "' does not suit " + c.variant);
-    c.motion = *opt.motion;
+
+  // Video size, length, background, noise, blur, the sketch's transparency
+  // and which way the characters face.
+  void drawVideoParameters() {
+    c_.frames = opt_.frames.value_or(rng_.integer(24, 120));
+    c_.fps = opt_.fps.value_or(static_cast<double>(rng_.integer(10, 30)));
+    int side = rng_.integer(128, 360) * 2;
+    double aspect = rng_.uni(0.75, 1.34);
+    vw_ = opt_.videoWidth.value_or(std::clamp(static_cast<int>(std::lround(side * std::sqrt(aspect) / 2)) * 2, 256, 720));
+    vh_ = opt_.videoHeight.value_or(std::clamp(static_cast<int>(std::lround(side / std::sqrt(aspect) / 2)) * 2, 256, 720));
+    c_.width = vw_;
+    c_.height = vh_;
+    c_.background = opt_.background.value_or(rng_.integer(0, 3));
+    c_.noiseSigma = opt_.noiseSigma.value_or(rng_.uni(0.0, 4.0));
+    c_.motionBlur = opt_.motionBlur.value_or(rng_.chance(0.5));
+    c_.sketchTransparent = opt_.transparentSketch.value_or(rng_.chance(0.25));
+    c_.camera = opt_.camera;
+    mirror_ = (opt_.kind == SynthKind::Biped || c_.variant == "tree" || c_.variant == "plant") ? 1.0 : rng_.sign();
   }
 
-  // Video parameters.
-  c.frames = opt.frames.value_or(rng.integer(24, 120));
-  c.fps = opt.fps.value_or(static_cast<double>(rng.integer(10, 30)));
-  int side = rng.integer(128, 360) * 2;
-  double aspect = rng.uni(0.75, 1.34);
-  int vw = opt.videoWidth.value_or(std::clamp(static_cast<int>(std::lround(side * std::sqrt(aspect) / 2)) * 2, 256, 720));
-  int vh = opt.videoHeight.value_or(std::clamp(static_cast<int>(std::lround(side / std::sqrt(aspect) / 2)) * 2, 256, 720));
-  c.width = vw;
-  c.height = vh;
-  c.background = opt.background.value_or(rng.integer(0, 3));
-  c.noiseSigma = opt.noiseSigma.value_or(rng.uni(0.0, 4.0));
-  c.motionBlur = opt.motionBlur.value_or(rng.chance(0.5));
-  c.sketchTransparent = opt.transparentSketch.value_or(rng.chance(0.25));
-  c.camera = opt.camera;
-  double mirror = (opt.kind == SynthKind::Biped || c.variant == "tree" || c.variant == "plant") ? 1.0 : rng.sign();
-
-  // Characters: the sketch (marker drawing) and the video one (flat or photo),
-  // same topology, proportions at least 15% apart.
-  std::uint64_t sketchSeed = rng.g(), videoSeed = rng.g();
-  Rng srng(sketchSeed);
-  Character sk = buildCharacter(opt.kind, c.variant, srng, Style::Marker);
-  Style vstyle = rng.chance(0.5) ? Style::Flat : Style::Photo;
-  Character vc;
-  Rng vrng(videoSeed);
-  for (int attempt = 0; attempt < 100; ++attempt) {
-    vc = buildCharacter(opt.kind, c.variant, vrng, vstyle);
-    if (boneLengthRatioDifference(sk.rig.boneLengths(), vc.rig.boneLengths()) >= 0.15) break;
+  // Characters: the sketch (marker drawing) and the video one (flat or
+  // photo), same topology, proportions at least 15% apart.
+  void buildCharacters() {
+    std::uint64_t sketchSeed = rng_.g(), videoSeed = rng_.g();
+    Rng srng(sketchSeed);
+    sk_ = buildCharacter(opt_.kind, c_.variant, srng, Style::Marker);
+    Style vstyle = rng_.chance(0.5) ? Style::Flat : Style::Photo;
+    Rng vrng(videoSeed);
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      vc_ = buildCharacter(opt_.kind, c_.variant, vrng, vstyle);
+      if (boneLengthRatioDifference(sk_.rig.boneLengths(), vc_.rig.boneLengths()) >= 0.15) break;
+    }
+    if (boneLengthRatioDifference(sk_.rig.boneLengths(), vc_.rig.boneLengths()) < 0.15) {
+      // Very unlikely: lengthen the video character's last bone until it holds.
+      while (boneLengthRatioDifference(sk_.rig.boneLengths(), vc_.rig.boneLengths()) < 0.15) vc_.rig.length.back() *= 1.1;
+    }
+    wobbleOutlines(sk_, srng, sk_.charHeight * 0.006);
+    sortParts(sk_);
+    sortParts(vc_);
   }
-  if (boneLengthRatioDifference(sk.rig.boneLengths(), vc.rig.boneLengths()) < 0.15) {
-    // Very unlikely: lengthen the video character's last bone until it holds.
-    while (boneLengthRatioDifference(sk.rig.boneLengths(), vc.rig.boneLengths()) < 0.15) vc.rig.length.back() *= 1.1;
+
+  // The motion's parameters: cycles, amplitude, travel, drift, scaling, roll.
+  void drawMotion() {
+    MotionParams& mp = scene_->motion;
+    mp.motion = c_.motion;
+    mp.frames = c_.frames;
+    mp.variant = c_.variant;
+    double seconds = c_.frames / c_.fps;
+    double hz = c_.motion == SynthMotion::Jump ? rng_.uni(0.5, 1.0) : rng_.uni(0.6, 1.4);
+    mp.cycles = std::clamp(seconds * hz, 1.0, 4.0);
+    mp.amp = rng_.uni(0.8, 1.2);
+    mp.phase = c_.motion == SynthMotion::Jump ? 0.0 : rng_.uni(0, 2 * kPi);
+    double H = vc_.charHeight;
+    bool travels = c_.motion == SynthMotion::Walk || c_.motion == SynthMotion::Trot;
+    double dirx = rng_.sign();
+    if (opt_.kind != SynthKind::Biped) dirx = mirror_;  // walk the way the character faces
+    mp.travel = travels ? dirx * rng_.uni(0.25, 0.7) * H : rng_.uni(-0.12, 0.12) * H;
+    if (c_.motion == SynthMotion::Jump && opt_.kind != SynthKind::Biped) mp.travel = dirx * rng_.uni(0.1, 0.4) * H;
+    mp.drift = rng_.uni(-0.08, 0.08) * H;
+    if (rng_.chance(0.5)) {
+      mp.scaleFrom = 1.0;
+      mp.scaleTo = rng_.uni(0.8, 1.25);
+    }
+    mp.rot0 = rng_.uni(-0.08, 0.08);
+    mp.rotAmp = rng_.uni(0.0, 0.16);
+    mp.rotCycles = rng_.uni(0.3, 1.2);
   }
-  wobbleOutlines(sk, srng, sk.charHeight * 0.006);
-  sortParts(sk);
-  sortParts(vc);
 
-  // Motion parameters.
-  MotionParams& mp = scene->motion;
-  mp.motion = c.motion;
-  mp.frames = c.frames;
-  mp.variant = c.variant;
-  double seconds = c.frames / c.fps;
-  double hz = c.motion == SynthMotion::Jump ? rng.uni(0.5, 1.0) : rng.uni(0.6, 1.4);
-  mp.cycles = std::clamp(seconds * hz, 1.0, 4.0);
-  mp.amp = rng.uni(0.8, 1.2);
-  mp.phase = c.motion == SynthMotion::Jump ? 0.0 : rng.uni(0, 2 * kPi);
-  double H = vc.charHeight;
-  bool travels = c.motion == SynthMotion::Walk || c.motion == SynthMotion::Trot;
-  double dirx = rng.sign();
-  if (opt.kind != SynthKind::Biped) dirx = mirror;  // walk the way the character faces
-  mp.travel = travels ? dirx * rng.uni(0.25, 0.7) * H : rng.uni(-0.12, 0.12) * H;
-  if (c.motion == SynthMotion::Jump && opt.kind != SynthKind::Biped) mp.travel = dirx * rng.uni(0.1, 0.4) * H;
-  mp.drift = rng.uni(-0.08, 0.08) * H;
-  if (rng.chance(0.5)) {
-    mp.scaleFrom = 1.0;
-    mp.scaleTo = rng.uni(0.8, 1.25);
+  // The video character fitted to the video: the union of all frames'
+  // polygons inside the frame.
+  void placeVideoCharacter() {
+    const MotionParams& mp = scene_->motion;
+    poses_.resize(c_.frames);
+    for (int f = 0; f < c_.frames; ++f) poses_[f] = motionPose(vc_, mp, f);
+    Placement unit;
+    unit.mirror = mirror_;
+    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+    for (int f = 0; f < c_.frames; ++f) polygonBounds(vc_, unit, poses_[f], x0, y0, x1, y1);
+    double fill = rng_.uni(0.72, 0.92);
+    double margin = 6;
+    vp_.mirror = mirror_;
+    vp_.k = fill * std::min((vw_ - 2 * margin) / (x1 - x0), (vh_ - 2 * margin) / (y1 - y0));
+    Vec2 centre(vw_ / 2.0 + rng_.uni(-0.5, 0.5) * ((vw_ - 2 * margin) - vp_.k * (x1 - x0)),
+                vh_ / 2.0 + rng_.uni(-0.5, 0.5) * ((vh_ - 2 * margin) - vp_.k * (y1 - y0)));
+    vp_.c = centre - vp_.k * Vec2((x0 + x1) / 2, (y0 + y1) / 2);
+    scene_->videoPlace = vp_;
+    maxScale_ = std::max(mp.scaleFrom, mp.scaleTo);
+    scene_->videoPxPerUnit = vp_.k;
   }
-  mp.rot0 = rng.uni(-0.08, 0.08);
-  mp.rotAmp = rng.uni(0.0, 0.16);
-  mp.rotCycles = rng.uni(0.3, 1.2);
 
-  // Fit the video: union of all frames' polygons inside the frame.
-  std::vector<Pose> poses(c.frames);
-  for (int f = 0; f < c.frames; ++f) poses[f] = motionPose(vc, mp, f);
-  Placement unit;
-  unit.mirror = mirror;
-  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
-  for (int f = 0; f < c.frames; ++f) polygonBounds(vc, unit, poses[f], x0, y0, x1, y1);
-  double fill = rng.uni(0.72, 0.92);
-  double margin = 6;
-  Placement vp;
-  vp.mirror = mirror;
-  vp.k = fill * std::min((vw - 2 * margin) / (x1 - x0), (vh - 2 * margin) / (y1 - y0));
-  Vec2 centre(vw / 2.0 + rng.uni(-0.5, 0.5) * ((vw - 2 * margin) - vp.k * (x1 - x0)),
-              vh / 2.0 + rng.uni(-0.5, 0.5) * ((vh - 2 * margin) - vp.k * (y1 - y0)));
-  vp.c = centre - vp.k * Vec2((x0 + x1) / 2, (y0 + y1) / 2);
-  scene->videoPlace = vp;
-  double maxScale = std::max(mp.scaleFrom, mp.scaleTo);
-  scene->videoPxPerUnit = vp.k;
+  // The sketch's size and the character's place on it, in its rest pose.
+  void placeSketchCharacter() {
+    sp_.local = sk_.rig.rest;
+    Placement su;
+    su.mirror = mirror_;
+    double sx0 = 1e18, sy0 = 1e18, sx1 = -1e18, sy1 = -1e18;
+    polygonBounds(sk_, su, sp_, sx0, sy0, sx1, sy1);
+    int sside = opt_.sketchSide.value_or(rng_.integer(160, 400) * 2);
+    double sfill = rng_.uni(0.7, 0.88);
+    double bw = sx1 - sx0, bh = sy1 - sy0;
+    spl_.mirror = mirror_;
+    spl_.k = sfill * sside / std::max(bw, bh);
+    double smargin = (1 - sfill) * sside / 2;
+    sw_ = std::clamp(static_cast<int>(std::lround(bw * spl_.k + 2 * smargin)), 64, sside);
+    sh_ = std::clamp(static_cast<int>(std::lround(bh * spl_.k + 2 * smargin)), 64, sside);
+    spl_.k = std::min(spl_.k, std::min((sw_ - 8) / bw, (sh_ - 8) / bh));
+    spl_.c = Vec2(sw_ / 2.0, sh_ / 2.0) - spl_.k * Vec2((sx0 + sx1) / 2, (sy0 + sy1) / 2);
+    scene_->sketchPlace = spl_;
+    scene_->sketchPose = sp_;
+  }
 
-  // Sketch placement and size.
-  Pose sp;
-  sp.local = sk.rig.rest;
-  Placement su;
-  su.mirror = mirror;
-  double sx0 = 1e18, sy0 = 1e18, sx1 = -1e18, sy1 = -1e18;
-  polygonBounds(sk, su, sp, sx0, sy0, sx1, sy1);
-  int sside = opt.sketchSide.value_or(rng.integer(160, 400) * 2);
-  double sfill = rng.uni(0.7, 0.88);
-  double bw = sx1 - sx0, bh = sy1 - sy0;
-  Placement spl;
-  spl.mirror = mirror;
-  spl.k = sfill * sside / std::max(bw, bh);
-  double smargin = (1 - sfill) * sside / 2;
-  int sw = std::clamp(static_cast<int>(std::lround(bw * spl.k + 2 * smargin)), 64, sside);
-  int sh = std::clamp(static_cast<int>(std::lround(bh * spl.k + 2 * smargin)), 64, sside);
-  spl.k = std::min(spl.k, std::min((sw - 8) / bw, (sh - 8) / bh));
-  spl.c = Vec2(sw / 2.0, sh / 2.0) - spl.k * Vec2((sx0 + sx1) / 2, (sy0 + sy1) / 2);
-  scene->sketchPlace = spl;
-  scene->sketchPose = sp;
-
-  // Textures at the density they are drawn with.
-  cv::Vec3b paper;
-  cv::Mat paperImg = makePaper(sw, sh, rng, paper);
-  finishTextures(sk, spl.k * ss, spl.k, rng.g(), paper);
-  finishTextures(vc, vp.k * maxScale * ss, vp.k, rng.g(), paper);
-  scene->sketchChar = sk;
-  scene->videoChar = vc;
-  // The background covers what the camera ever sees (the image corners
-  // taken back to the world through C^-1 at every sub-frame time).
-  cv::Rect bgRect(0, 0, vw, vh);
-  for (int f = 0; c.camera != SynthCamera::None && f < c.frames; ++f) {
-    for (double t : frameTimes(true, f)) {
-      Affine C = cameraAt(c.camera, vw, vh, c.fps, t);
-      Eigen::Matrix2d Mi = C.leftCols<2>().inverse();
-      for (Vec2 q : {Vec2(0, 0), Vec2(vw, 0), Vec2(0, vh), Vec2(vw, vh)}) {
-        Vec2 p = Mi * (q - C.col(2));
-        cv::Rect r(static_cast<int>(std::floor(p.x())) - 3, static_cast<int>(std::floor(p.y())) - 3, 6, 6);
-        bgRect |= r;
+  // Textures at the density they are drawn with, the paper, and the
+  // background over what the camera ever sees (the image corners taken back
+  // to the world through C^-1 at every sub-frame time).
+  void makeTexturesAndBackground() {
+    cv::Vec3b paper;
+    paperImg_ = makePaper(sw_, sh_, rng_, paper);
+    finishTextures(sk_, spl_.k * ss_, spl_.k, rng_.g(), paper);
+    finishTextures(vc_, vp_.k * maxScale_ * ss_, vp_.k, rng_.g(), paper);
+    scene_->sketchChar = sk_;
+    scene_->videoChar = vc_;
+    cv::Rect bgRect(0, 0, vw_, vh_);
+    for (int f = 0; c_.camera != SynthCamera::None && f < c_.frames; ++f) {
+      for (double t : frameTimes(true, f)) {
+        Affine C = cameraAt(c_.camera, vw_, vh_, c_.fps, t);
+        Eigen::Matrix2d Mi = C.leftCols<2>().inverse();
+        for (Vec2 q : {Vec2(0, 0), Vec2(vw_, 0), Vec2(0, vh_), Vec2(vw_, vh_)}) {
+          Vec2 p = Mi * (q - C.col(2));
+          cv::Rect r(static_cast<int>(std::floor(p.x())) - 3, static_cast<int>(std::floor(p.y())) - 3, 6, 6);
+          bgRect |= r;
+        }
       }
     }
+    scene_->bgRect = bgRect;
+    scene_->background = makeBackground(vw_, vh_, c_.background, rng_, bgRect, mix64(opt_.seed ^ 0x5EEDCA3E7Aull));
+    scene_->noiseSeed = rng_.g();
   }
-  scene->bgRect = bgRect;
-  scene->background = makeBackground(vw, vh, c.background, rng, bgRect, mix64(opt.seed ^ 0x5EEDCA3E7Aull));
-  scene->noiseSeed = rng.g();
 
-  // The sketch image, mask and skeleton.
-  {
-    Posed ps = posePoints(sk, spl, sp);
+  // The sketch image (over the paper, or transparent), its mask and skeleton.
+  void drawSketch() {
+    Posed ps = posePoints(sk_, spl_, sp_);
     Layer canvas;
-    rasterise(sk, ps.partAffine, spl.k, ss, cv::Size(sw * ss, sh * ss), canvas, false, true);
-    Layer l = downsample(canvas, ss, cv::Size(sw, sh));
-    c.sketch.create(sh, sw, CV_8UC4);
-    for (int y = 0; y < sh; ++y)
-      for (int x = 0; x < sw; ++x) {
+    rasterise(sk_, ps.partAffine, spl_.k, ss_, cv::Size(sw_ * ss_, sh_ * ss_), canvas, false, true);
+    Layer l = downsample(canvas, ss_, cv::Size(sw_, sh_));
+    c_.sketch.create(sh_, sw_, CV_8UC4);
+    for (int y = 0; y < sh_; ++y)
+      for (int x = 0; x < sw_; ++x) {
         cv::Vec3b col = l.colour.at<cv::Vec3b>(y, x);
         int a = l.alpha.at<uchar>(y, x);
-        cv::Vec4b& o = c.sketch.at<cv::Vec4b>(y, x);
-        if (c.sketchTransparent) {
+        cv::Vec4b& o = c_.sketch.at<cv::Vec4b>(y, x);
+        if (c_.sketchTransparent) {
           for (int k = 0; k < 3; ++k) o[k] = a == 0 ? 0 : static_cast<uchar>(std::min(255, (col[k] * 255 + a / 2) / a));
           o[3] = static_cast<uchar>(a);
         } else {
-          cv::Vec3b p = paperImg.at<cv::Vec3b>(y, x);
+          cv::Vec3b p = paperImg_.at<cv::Vec3b>(y, x);
           for (int k = 0; k < 3; ++k) o[k] = static_cast<uchar>(std::min(255, col[k] + (p[k] * (255 - a) + 127) / 255));
           o[3] = 255;
         }
@@ -1542,85 +1595,126 @@ SynthCase makeSynthCase(const SynthOptions& opt) {
     // Every visible pixel, soft edges included: the convention of the
     // sketch segmentation (the renderer keeps the alpha, so the mesh covers
     // all of it) and of masks made from a sketch's alpha.
-    cv::threshold(l.alpha, c.sketchMask, 0, 255, cv::THRESH_BINARY);
-    Eigen::MatrixX2d J(sk.rig.count(), 2);
-    for (int j = 0; j < sk.rig.count(); ++j) J.row(j) = ps.joints[j].transpose();
-    c.sketchSkeleton = toSkeleton(sk.rig, J, sw, sh);
+    cv::threshold(l.alpha, c_.sketchMask, 0, 255, cv::THRESH_BINARY);
+    Eigen::MatrixX2d J(sk_.rig.count(), 2);
+    for (int j = 0; j < sk_.rig.count(); ++j) J.row(j) = ps.joints[j].transpose();
+    c_.sketchSkeleton = toSkeleton(sk_.rig, J, sw_, sh_);
   }
-  c.scene = scene;
 
-  // Video truth: joints per frame and visibility from the part labels.
-  c.tracks.width = vw;
-  c.tracks.height = vh;
-  c.tracks.fps = c.fps;
-  c.tracks.joints = vc.rig.names;
-  int nj = vc.rig.count();
-  for (int f = 0; f < c.frames; ++f) {
-    cv::Mat labels;
-    // Visibility in the world (the camera does not change what covers what).
-    cv::Mat cov = coverageAndLabels(c, f, &labels, f == 0, cameraAt(SynthCamera::None, vw, vh, c.fps, 0));
-    Posed ps = posePoints(vc, vp, poses[f]);
-    Eigen::MatrixX2d P(nj, 2);
-    std::vector<bool> vis(nj, true);
-    const Affine C = cameraAt(c.camera, vw, vh, c.fps, f);
-    c.cameraPath.push_back(C);
-    for (int j = 0; j < nj; ++j) {
-      P.row(j) = apply(C, ps.joints[j]).transpose();
-      int px = static_cast<int>(std::floor(ps.joints[j].x())), py = static_cast<int>(std::floor(ps.joints[j].y()));
-      if (px < 0 || py < 0 || px >= vw || py >= vh) {
-        vis[j] = false;
-        continue;
+  // Video truth: joints per frame through the camera, visibility from the
+  // part labels in the world (the camera does not change what covers
+  // what), the camera path, and frame 0's masks.
+  void renderVideoTruth() {
+    c_.tracks.width = vw_;
+    c_.tracks.height = vh_;
+    c_.tracks.fps = c_.fps;
+    c_.tracks.joints = vc_.rig.names;
+    const int nj = vc_.rig.count();
+    for (int f = 0; f < c_.frames; ++f) {
+      cv::Mat labels;
+      cv::Mat cov = coverageAndLabels(c_, f, &labels, f == 0, cameraAt(SynthCamera::None, vw_, vh_, c_.fps, 0));
+      Posed ps = posePoints(vc_, vp_, poses_[f]);
+      Eigen::MatrixX2d P(nj, 2);
+      std::vector<bool> vis(nj, true);
+      const Affine C = cameraAt(c_.camera, vw_, vh_, c_.fps, f);
+      c_.cameraPath.push_back(C);
+      for (int j = 0; j < nj; ++j) {
+        P.row(j) = apply(C, ps.joints[j]).transpose();
+        int px = static_cast<int>(std::floor(ps.joints[j].x())), py = static_cast<int>(std::floor(ps.joints[j].y()));
+        if (px < 0 || py < 0 || px >= vw_ || py >= vh_) {
+          vis[j] = false;
+          continue;
+        }
+        int lab = labels.at<uchar>(py, px);
+        if (lab == 0) continue;
+        const Part& top = vc_.parts[lab - 1];
+        vis[j] = std::find(top.owns.begin(), top.owns.end(), j) != top.owns.end();
       }
-      int lab = labels.at<uchar>(py, px);
-      if (lab == 0) continue;
-      const Part& top = vc.parts[lab - 1];
-      vis[j] = std::find(top.owns.begin(), top.owns.end(), j) != top.owns.end();
+      c_.tracks.positions.push_back(P);
+      c_.tracks.visible.push_back(vis);
+      if (f == 0) {
+        cv::threshold(cov, c_.frameMask, 127, 255, cv::THRESH_BINARY);
+        // The cut-out: every pixel the character touches in the frame as
+        // rendered (over the shutter when blurred).
+        cv::Mat seen;
+        renderSynthFrame(c_, 0, &seen);
+        cv::threshold(seen, c_.frameCutout, 0, 255, cv::THRESH_BINARY);
+      }
     }
-    c.tracks.positions.push_back(P);
-    c.tracks.visible.push_back(vis);
-    if (f == 0) {
-      cv::threshold(cov, c.frameMask, 127, 255, cv::THRESH_BINARY);
-      // The cut-out: every pixel the character touches in the frame as
-      // rendered (over the shutter when blurred).
-      cv::Mat seen;
-      renderSynthFrame(c, 0, &seen);
-      cv::threshold(seen, c.frameCutout, 0, 255, cv::THRESH_BINARY);
-    }
+    c_.videoSkeleton = toSkeleton(vc_.rig, c_.tracks.positions[0], vw_, vh_);
   }
-  c.videoSkeleton = toSkeleton(vc.rig, c.tracks.positions[0], vw, vh);
 
-  // Bone lengths and the sketch driven by the true motion.
-  Eigen::MatrixX2i bones = vc.rig.bones();
-  for (int b = 0; b < bones.rows(); ++b) {
-    c.sketchBoneLengths.push_back((c.sketchSkeleton.joints.row(bones(b, 1)) - c.sketchSkeleton.joints.row(bones(b, 0))).norm());
-    c.videoBoneLengths.push_back((c.videoSkeleton.joints.row(bones(b, 1)) - c.videoSkeleton.joints.row(bones(b, 0))).norm());
-  }
-  c.boneRatioDifference = boneLengthRatioDifference(c.sketchBoneLengths, c.videoBoneLengths);
-  {
-    const Rig& rig = sk.rig;
-    double sizeRatio = spl.k / vp.k;
-    const Eigen::MatrixX2d& V0 = c.tracks.positions[0];
-    for (int f = 0; f < c.frames; ++f) {
-      const Eigen::MatrixX2d& V = c.tracks.positions[f];
+  // Bone lengths, and the sketch driven by the true motion: every bone turns
+  // by its video bone's angle, the root moves by the video root's
+  // displacement times the size ratio.
+  void driveSketchByTruth() {
+    Eigen::MatrixX2i bones = vc_.rig.bones();
+    for (int b = 0; b < bones.rows(); ++b) {
+      c_.sketchBoneLengths.push_back((c_.sketchSkeleton.joints.row(bones(b, 1)) - c_.sketchSkeleton.joints.row(bones(b, 0))).norm());
+      c_.videoBoneLengths.push_back((c_.videoSkeleton.joints.row(bones(b, 1)) - c_.videoSkeleton.joints.row(bones(b, 0))).norm());
+    }
+    c_.boneRatioDifference = boneLengthRatioDifference(c_.sketchBoneLengths, c_.videoBoneLengths);
+    const Rig& rig = sk_.rig;
+    const int nj = vc_.rig.count();
+    double sizeRatio = spl_.k / vp_.k;
+    const Eigen::MatrixX2d& V0 = c_.tracks.positions[0];
+    for (int f = 0; f < c_.frames; ++f) {
+      const Eigen::MatrixX2d& V = c_.tracks.positions[f];
       Eigen::MatrixX2d S(nj, 2);
-      double sc = poses[f].scale / poses[0].scale;
+      double sc = poses_[f].scale / poses_[0].scale;
       for (int j : rig.order) {
         int p = rig.parent[j];
         if (p < 0) {
-          S.row(j) = c.sketchSkeleton.joints.row(j) + sizeRatio * (V.row(j) - V0.row(j));
+          S.row(j) = c_.sketchSkeleton.joints.row(j) + sizeRatio * (V.row(j) - V0.row(j));
           continue;
         }
         Eigen::Vector2d v0 = (V0.row(j) - V0.row(p)).transpose(), v1 = (V.row(j) - V.row(p)).transpose();
         double ang = std::atan2(v0.x() * v1.y() - v0.y() * v1.x(), v0.dot(v1));
-        Eigen::Vector2d s0 = (c.sketchSkeleton.joints.row(j) - c.sketchSkeleton.joints.row(p)).transpose();
+        Eigen::Vector2d s0 = (c_.sketchSkeleton.joints.row(j) - c_.sketchSkeleton.joints.row(p)).transpose();
         S.row(j) = S.row(p) + (sc * rot(ang) * s0).transpose();
       }
-      c.sketchPoses.push_back(S);
+      c_.sketchPoses.push_back(S);
     }
   }
-  return c;
+
+  const SynthOptions& opt_;
+  Rng rng_;
+  SynthCase c_;
+  std::shared_ptr<SynthScene> scene_;
+  const int ss_;
+  double mirror_ = 1;
+  int vw_ = 0, vh_ = 0;      // video size
+  int sw_ = 0, sh_ = 0;      // sketch size
+  Character sk_, vc_;        // the sketch's and the video's characters
+  std::vector<Pose> poses_;  // the video character per frame
+  Placement vp_, spl_;       // the video's and the sketch's placements
+  Pose sp_;                  // the sketch's (rest) pose
+  double maxScale_ = 1;      // the video character's largest scale
+  cv::Mat paperImg_;         // the sketch's paper
+};
+
+}  // namespace
+
+void SynthOptions::check() const {
+  const auto size = [](const std::optional<int>& v, const char* field) {
+    if (v && (*v < 64 || *v > 2048)) throwBadOption("SynthOptions", field, *v, "in 64..2048");
+  };
+  size(videoWidth, "videoWidth");
+  size(videoHeight, "videoHeight");
+  size(sketchSide, "sketchSide");
+  if (frames && (*frames < 2 || *frames > 10000)) throwBadOption("SynthOptions", "frames", *frames, "in 2..10000");
+  if (fps && !(*fps > 0 && *fps <= 240)) throwBadOption("SynthOptions", "fps", *fps, "in (0, 240]");
+  if (supersample < 1 || supersample > 4) throwBadOption("SynthOptions", "supersample", supersample, "in 1..4");
+  if (background && (*background < 0 || *background > 3)) throwBadOption("SynthOptions", "background", *background, "in 0..3");
+  if (noiseSigma && !(*noiseSigma >= 0 && *noiseSigma <= 64)) throwBadOption("SynthOptions", "noiseSigma", *noiseSigma, "in [0, 64]");
+  if (inanimateVariant && *inanimateVariant != "lamp" && *inanimateVariant != "tree" && *inanimateVariant != "plant")
+    throw std::invalid_argument("SynthOptions::inanimateVariant must be lamp, tree or plant (got '" + *inanimateVariant + "')");
 }
 
+SynthCase makeSynthCase(const SynthOptions& opt) {
+  opt.check();
+  return CaseBuilder(opt).build();
+}
 namespace {
 // Coverage (when wanted) and labels of the video character on a frame.
 cv::Mat coverageAndLabels(const SynthCase& c, int frame, cv::Mat* labels, bool wantCoverage, const Affine& camera) {

@@ -35,7 +35,7 @@ enum class SynthKind { Biped, Quadruped, Inanimate };
 /// (head nod and tail wag). Inanimate: Sway, Jump (hop, lamp-like).
 enum class SynthMotion { Walk, Trot, Wave, Jump, Sway };
 
-/// Camera paths (issue 10: hand-held footage). The camera is a similarity per
+/// Camera paths (hand-held footage). The camera is a similarity per
 /// frame, C_f: world (frame-0 image) pixels -> frame-f image pixels, identity
 /// at frame 0. With t = f / fps seconds and k = min(width, height) / 256, the
 /// image content moves by d = k (15 sin(2 pi t / 3) + 7.5 t, 6 sin(2 pi t / 2.1));
@@ -79,6 +79,9 @@ struct SynthOptions {
   /// the image; its visibility stays that of the world scene: occlusion by
   /// the other parts only) and the coverage/labels are those of the frame.
   SynthCamera camera = SynthCamera::None;
+
+  /// Throws std::invalid_argument naming the first field out of range.
+  void check() const;
 };
 
 struct SynthScene;  // internal render state (rig, parts, textures, background)
@@ -139,8 +142,8 @@ struct SynthCase {
 Eigen::Matrix<double, 2, 3> synthCameraAt(const SynthCase& c, double frame);
 
 /// Generates a case in memory (no I/O). Throws std::invalid_argument for
-/// options out of range (sizes < 64 or > 2048, frames < 2, motion unsuited to
-/// the kind, unknown variant).
+/// options that fail check() (sizes < 64 or > 2048, frames < 2, unknown
+/// variant, ...) and for a motion unsuited to the kind.
 SynthCase makeSynthCase(const SynthOptions& options);
 
 /// Video frame f (0 <= f < c.frames) as CV_8UC4 BGRA, alpha 255, c.width by
