@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -35,5 +36,9 @@ std::string readFile(const std::filesystem::path& path);
 
 /// Names of the entries in a folder, sorted.
 std::vector<std::string> listDir(const std::filesystem::path& dir);
+
+/// The message of the std::invalid_argument that f throws ("" when it
+/// throws none): what an Options::check() says.
+std::string invalidArgumentMessage(const std::function<void()>& f);
 
 }  // namespace sketchanim::testing

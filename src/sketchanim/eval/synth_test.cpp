@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 #include "sketchanim/core/skeleton.h"
@@ -180,7 +181,9 @@ TEST(Synth, TruthIsConsistent) {
           EXPECT_EQ(cv::countNonZero(m != c.frameMask), 0);
           renderSynthFrame(c, 0, &seen);
           EXPECT_EQ(cv::countNonZero((seen > 0) != c.frameCutout), 0);
-          if (!c.motionBlur) EXPECT_EQ(cv::countNonZero((cov > 0) != c.frameCutout), 0);
+          if (!c.motionBlur) {
+            EXPECT_EQ(cv::countNonZero((cov > 0) != c.frameCutout), 0);
+          }
           EXPECT_EQ(cv::countNonZero(c.frameMask & ~c.frameCutout), 0);
         }
         for (int j = 0; j < c.tracks.jointCount(); ++j) {
@@ -313,6 +316,24 @@ TEST(Synth, CommandWritesTheCaseDeterministically) {
   EXPECT_EQ(rc.exitCode, 1);
   auto rd = testing::runCli({"synth", "--kind", "fish", "--out", (dir / "c").string()});
   EXPECT_EQ(rd.exitCode, 2);
+}
+
+TEST(SynthOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { SynthOptions{}.check(); }), "");
+  SynthOptions o;
+  o.frames = 1;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "SynthOptions::frames must be in 2..10000 (got 1)");
+  o = {};
+  o.videoWidth = 10;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "SynthOptions::videoWidth must be in 64..2048 (got 10)");
+  o = {};
+  o.noiseSigma = -2;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "SynthOptions::noiseSigma must be in [0, 64] (got -2)");
+  o = {};
+  o.inanimateVariant = "cactus";
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "SynthOptions::inanimateVariant must be lamp, tree or plant (got 'cactus')");
+  EXPECT_THROW(makeSynthCase(o), std::invalid_argument);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "sketchanim/core/option_check.h"
 #include "sketchanim/geometry/mvc.h"
 #include "sketchanim/geometry/segment_point.h"
 
@@ -17,6 +18,13 @@ namespace sketchanim {
 namespace {
 
 using Vec2 = Eigen::Vector2d;
+
+// The tracing's fixed tuning.
+constexpr double kMinSpacing = 1.0;   // px: the automatic spacing's range ...
+constexpr double kMaxSpacing = 40.0;  // ... (150-400 points across sizes)
+constexpr int kBridgeWidth = 3;       // px: bridges that join components
+constexpr int kMinComponentArea = 16; // px: smaller components are dropped, not bridged
+constexpr int kSmoothPasses = 4;      // [1/4 1/2 1/4] passes over the pixel staircase before resampling
 
 double cross(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
 
@@ -135,7 +143,7 @@ cv::Mat joinComponents(const cv::Mat& bin, const ContourOptions& opt, ContourRes
   std::vector<int> others;
   for (int l = 1; l < count; ++l) {
     if (l == main) continue;
-    if (!opt.bridgeComponents || stats.at<int>(l, cv::CC_STAT_AREA) < opt.minComponentArea) {
+    if (!opt.bridgeComponents || stats.at<int>(l, cv::CC_STAT_AREA) < kMinComponentArea) {
       ++res.droppedComponents;
       continue;
     }
@@ -173,7 +181,7 @@ cv::Mat joinComponents(const cv::Mat& bin, const ContourOptions& opt, ContourRes
         }
       }
     joined.setTo(255, labels == l);
-    cv::line(joined, p, q, cv::Scalar(255), std::max(1, opt.bridgeWidth), cv::LINE_8);
+    cv::line(joined, p, q, cv::Scalar(255), kBridgeWidth, cv::LINE_8);
     ++res.bridgedComponents;
   }
   return joined;
@@ -281,7 +289,14 @@ Eigen::MatrixX2d removeSelfIntersections(const Eigen::MatrixX2d& input, int* rem
   return P;
 }
 
+void ContourOptions::check() const {
+  if (!std::isfinite(spacing)) throwBadOption("ContourOptions", "spacing", spacing, "finite");
+  if (spacing <= 0 && (targetPoints < 3 || targetPoints > 100000))
+    throwBadOption("ContourOptions", "targetPoints", targetPoints, "in 3..100000");
+}
+
 ContourResult traceBoundary(const cv::Mat& maskIn, const ContourOptions& opt) {
+  opt.check();
   ContourResult res;
   res.polygon.resize(0, 2);
   if (maskIn.empty()) {
@@ -330,11 +345,11 @@ ContourResult traceBoundary(const cv::Mat& maskIn, const ContourOptions& opt) {
     P(static_cast<Eigen::Index>(k), 1) = c[k].y - 1 + 0.5;
   }
   if (signedArea(P) < 0) P = P.colwise().reverse().eval();
-  P = smoothClosed(P, opt.smoothPasses);
+  P = smoothClosed(P, kSmoothPasses);
 
   double len = perimeter(P);
   double d = opt.spacing > 0 ? opt.spacing
-                             : std::clamp(len / std::max(3, opt.targetPoints), opt.minSpacing, opt.maxSpacing);
+                             : std::clamp(len / std::max(3, opt.targetPoints), kMinSpacing, kMaxSpacing);
   Eigen::MatrixX2d Q = resampleClosed(P, d);
   // Pixel centres lie half a pixel inside the region's edge.
   if (Q.rows() >= 3 && signedArea(Q) < 0) Q = Q.colwise().reverse().eval();

@@ -24,21 +24,19 @@
 namespace sketchanim {
 
 struct ContourOptions {
-  /// Point spacing d in pixels; <= 0 picks d = perimeter / targetPoints
-  /// clamped to [minSpacing, maxSpacing] (so a character of ordinary size
-  /// gets about 250 points, 150-400 across sizes).
+  /// Point spacing d in pixels, for a caller that needs a given sampling;
+  /// <= 0 picks d = perimeter / targetPoints (clamped to 1..40 px).
   double spacing = 0;
+  /// The number of points when spacing <= 0: about 250 for a character of
+  /// any size, enough for its limbs, few enough for the O(n^2) matchers.
   int targetPoints = 250;
-  double minSpacing = 1.0;
-  double maxSpacing = 40.0;
-  /// Join other components to the largest by a bridge of bridgeWidth px
-  /// (components smaller than minComponentArea px are dropped first).
+  /// Join other components (a detached hat, a held ball) to the largest by
+  /// a thin bridge along their shortest gap, so they stay in the one
+  /// polygon; false traces the largest alone.
   bool bridgeComponents = true;
-  int bridgeWidth = 3;
-  int minComponentArea = 16;
-  /// Smoothing of the traced pixel staircase before resampling: passes of a
-  /// [1/4 1/2 1/4] filter along the contour (0 = none).
-  int smoothPasses = 4;
+
+  /// Throws std::invalid_argument naming the first field out of range.
+  void check() const;
 };
 
 enum class ContourStatus {
@@ -58,6 +56,7 @@ struct ContourResult {
 };
 
 /// The outer boundary of mask (CV_8UC1, > 127 inside) as described above.
+/// Throws std::invalid_argument when options.check() does.
 ContourResult traceBoundary(const cv::Mat& mask, const ContourOptions& options = {});
 /// traceBoundary(...).polygon (empty, 0 by 2, when the mask is empty).
 Eigen::MatrixX2d boundaryPolygon(const cv::Mat& mask, const ContourOptions& options = {});

@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 #include "sketchanim/geometry/contour.h"
+#include "test_util.h"
 
 namespace sketchanim {
 namespace {
@@ -201,6 +203,21 @@ TEST(Polygon, ResampleIsEvenAndKeepsTheShape) {
   expectEvenSpacing(r, 1.0, 1e-9);
   EXPECT_NEAR(signedArea(r), 100.0, 1e-9);
   EXPECT_EQ(resampleClosed(sq, 1000.0).rows(), 3);
+}
+
+TEST(ContourOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { ContourOptions{}.check(); }), "");
+  ContourOptions o;
+  o.targetPoints = 2;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "ContourOptions::targetPoints must be in 3..100000 (got 2)");
+  o.spacing = 4;  // an explicit spacing: targetPoints is not used
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "");
+  o.spacing = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "ContourOptions::spacing must be finite (got inf)");
+  cv::Mat mask = cv::Mat::zeros(40, 40, CV_8UC1);
+  cv::rectangle(mask, cv::Rect(10, 10, 20, 20), cv::Scalar(255), cv::FILLED);
+  EXPECT_THROW(traceBoundary(mask, o), std::invalid_argument);
 }
 
 }  // namespace

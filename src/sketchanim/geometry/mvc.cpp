@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "sketchanim/core/option_check.h"
 #include "sketchanim/geometry/segment_point.h"
 
 namespace sketchanim {
@@ -90,7 +91,13 @@ bool insidePolygon(const Eigen::MatrixX2d& poly, const Eigen::Vector2d& x) {
   return closestBoundaryPoint(poly, x).distance <= 1e-9 * bboxDiagonal(poly);
 }
 
+void MoveInsideOptions::check() const {
+  if (!(depth >= 0 && std::isfinite(depth))) throwBadOption("MoveInsideOptions", "depth", depth, "finite and >= 0");
+  if (!(maxDepth >= 0 && std::isfinite(maxDepth))) throwBadOption("MoveInsideOptions", "maxDepth", maxDepth, "finite and >= 0");
+}
+
 MovedPoint moveInside(const Eigen::MatrixX2d& poly, const Eigen::Vector2d& x, const MoveInsideOptions& o) {
+  o.check();
   MovedPoint out;
   out.point = x;
   if (poly.rows() < 3 || insidePolygon(poly, x)) return out;

@@ -38,13 +38,19 @@ bool insidePolygon(const Eigen::MatrixX2d& polygon, const Eigen::Vector2d& x);
 
 struct MoveInsideOptions {
   /// Distance (pixels) the point is placed inside the boundary, along the
-  /// direction from x to its closest boundary point (the inward normal there).
+  /// direction from x to its closest boundary point (the inward normal
+  /// there), so that it is inside by a margin and not on the edge.
   double depth = 0.5;
   /// March further inward, from the closest boundary point along that
-  /// direction, up to the medial ridge: where the distance to the boundary
-  /// stops growing (the ridge of the distance transform), at most maxDepth.
+  /// direction, up to the medial ridge (where the distance to the boundary
+  /// stops growing), so that a joint lands in the middle of its limb.
   bool toRidge = false;
-  double maxDepth = 0;  ///< cap of the ridge march in pixels (used with toRidge)
+  /// Cap of the ridge march in pixels (with toRidge), so that a point near a
+  /// wide body does not travel to its far middle.
+  double maxDepth = 0;
+
+  /// Throws std::invalid_argument naming the first field out of range.
+  void check() const;
 };
 
 struct MovedPoint {
@@ -56,6 +62,7 @@ struct MovedPoint {
 /// x unchanged when inside the polygon; otherwise the closest boundary point
 /// moved inward as MoveInsideOptions says (the depth is halved until the point
 /// is inside, for very thin parts; the boundary point itself as a last resort).
+/// Throws std::invalid_argument when options.check() does.
 MovedPoint moveInside(const Eigen::MatrixX2d& polygon, const Eigen::Vector2d& x,
                       const MoveInsideOptions& options = {});
 

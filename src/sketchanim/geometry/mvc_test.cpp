@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "sketchanim/geometry/mvc.h"
+#include "test_util.h"
 
 using namespace sketchanim;
 
@@ -143,4 +145,18 @@ TEST(Mvc, MoveInsideSmallOffsetAndRidge) {
   m = moveInside(bar, Eigen::Vector2d(100, 30), o);
   EXPECT_GE(m.point.y(), 17 - 1e-9);
   EXPECT_LE(m.point.y(), 19.5 + 1e-9);
+}
+
+TEST(MoveInsideOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { MoveInsideOptions{}.check(); }), "");
+  MoveInsideOptions o;
+  o.depth = -1;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "MoveInsideOptions::depth must be finite and >= 0 (got -1)");
+  o = {};
+  o.maxDepth = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "MoveInsideOptions::maxDepth must be finite and >= 0 (got nan)");
+  Eigen::MatrixX2d square(4, 2);
+  square << 0, 0, 10, 0, 10, 10, 0, 10;
+  EXPECT_THROW(moveInside(square, Eigen::Vector2d(20, 5), o), std::invalid_argument);
 }

@@ -5,8 +5,10 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 
 #include "sketchanim/geometry/shape_match.h"
+#include "test_util.h"
 
 using namespace sketchanim;
 
@@ -215,4 +217,18 @@ TEST(ShapeMatch, MirroredCharacterMatchedWhenAllowed) {
   EXPECT_LT(err / n, 0.02 * bboxDiag(mirrored));
   // The map runs backwards along B_s: forwards after reversing.
   EXPECT_EQ(cyclicOrderViolations(r.sketchParam.reverse(), static_cast<double>(n)), 0);
+}
+
+TEST(ShapeMatchOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { ShapeMatchOptions{}.check(); }), "");
+  ShapeMatchOptions o;
+  o.cpd.maxPoints = 5000;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "ShapeMatchOptions::cpd.maxPoints must be in 16..2000 (got 5000)");
+  o = {};
+  o.cpd.startRotationsDeg = {0.0, std::numeric_limits<double>::quiet_NaN()};
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "ShapeMatchOptions::cpd.startRotationsDeg must be finite (got nan)");
+  Eigen::MatrixX2d square(8, 2);
+  square << 0, 0, 1, 0, 2, 0, 2, 1, 2, 2, 1, 2, 0, 2, 0, 1;
+  EXPECT_THROW(matchShapes(square, square, o), std::invalid_argument);
 }

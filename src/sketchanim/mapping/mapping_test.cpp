@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "sketchanim/mapping/mapping.h"
 #include "sketchanim/geometry/mvc.h"
+#include "test_util.h"
 
 using namespace sketchanim;
 
@@ -486,4 +488,20 @@ TEST(Mapping, ArmFusedToTheSketchBodyHangsAlongItsSide) {
   o.limbs.fusedAlongSide = false;
   const MappingResult n = mapSkeletonToSketch(k, bv, bs, o);
   EXPECT_LT(n.mapped.joints(5, 1), 160.0) << n.mapped.joints.row(5);
+}
+
+TEST(MappingOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { MappingOptions{}.check(); }), "");
+  MappingOptions o;
+  o.limbs.shareCost = -1;  // never shared
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "");
+  o.limbs.shareCost = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }),
+            "MappingOptions::limbs.shareCost must be finite and at most 10 (< 0: never) (got inf)");
+  o = {};
+  o.match.cpd.maxPoints = 4;  // the matcher's options are checked too
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "ShapeMatchOptions::cpd.maxPoints must be in 16..2000 (got 4)");
+  const Pair p = pair();
+  EXPECT_THROW(mapSkeletonToSketch(bodySkeleton(), p.video, p.sketch, o), std::invalid_argument);
 }

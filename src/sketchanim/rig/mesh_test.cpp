@@ -3,11 +3,13 @@
 // a disk), boundary loop, determinism; joints near or outside the boundary.
 #include "sketchanim/rig/mesh.h"
 #include "sketchanim/geometry/contour.h"
+#include "test_util.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -235,6 +237,19 @@ TEST(Mesh, FarOutsideJointAndBadPolygonsAreErrors) {
   Eigen::MatrixX2d two(2, 2);
   two << 0, 0, 1, 1;
   EXPECT_EQ(buildMesh(two, ok).status, MeshResult::Status::Error);
+}
+
+TEST(MeshOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { MeshOptions{}.check(); }), "");
+  MeshOptions o;
+  o.spacingFactor = 0;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "MeshOptions::spacingFactor must be in (0, 100] (got 0)");
+  o.spacing = 5;  // an explicit spacing: the factor is not used
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "");
+  o.spacing = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "MeshOptions::spacing must be finite (got nan)");
+  EXPECT_THROW(buildMesh(lShape(), makeSkeleton({{30, 20}, {30, 70}}, {{0, 1}}), o), std::invalid_argument);
 }
 
 }  // namespace

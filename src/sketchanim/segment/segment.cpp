@@ -517,8 +517,7 @@ namespace {
 void cutInside(const cv::Mat& bgr, cv::Mat& gc, cv::Mat& bgdModel, cv::Mat& fgdModel, int iterations, int mode) {
   // GrabCut seeds its colour models' k-means from the thread's cv::theRNG(),
   // whose state depends on everything that ran before on the thread: a fixed
-  // state makes the cut depend on its inputs only (the quality benchmark's
-  // frame IoU of one case moved from 0.885 to 0.637 with the history).
+  // state makes the cut depend on its inputs only (docs/experiments/segmentation.md).
   struct FixedRng {
     std::uint64_t saved = cv::theRNG().state;
     FixedRng() { cv::theRNG().state = 0x5eed5eedULL; }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -509,6 +510,51 @@ TEST(SegmentCli, DebugPicturesOfMaskBoundaryAndMesh) {
   ASSERT_EQ(plain.exitCode, 0) << plain.err;
   EXPECT_TRUE(std::filesystem::exists(dir / "debug2" / "mask_overlay.png"));
   EXPECT_FALSE(std::filesystem::exists(dir / "debug2" / "mesh.png"));
+}
+
+TEST(SegmentOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { SketchSegmentOptions{}.check(); }), "");
+  EXPECT_EQ(invalidArgumentMessage([] { FrameSegmentOptions{}.check(); }), "");
+  SketchSegmentOptions s;
+  s.alphaThreshold = 300;
+  EXPECT_EQ(invalidArgumentMessage([&] { s.check(); }), "SketchSegmentOptions::alphaThreshold must be in 0..255 (got 300)");
+  s = {};
+  s.paper.maxSide = 10;
+  EXPECT_EQ(invalidArgumentMessage([&] { s.check(); }), "SketchSegmentOptions::paper.maxSide must be 0 or at least 64 (got 10)");
+  s = {};
+  s.paper.darkThreshold = 0;
+  EXPECT_EQ(invalidArgumentMessage([&] { s.check(); }), "SketchSegmentOptions::paper.darkThreshold must be in (0, 1) (got 0)");
+  s = {};
+  s.paper.maxSide = 0;  // full resolution
+  s.paper.holeDarkness = 0;  // the hole colour test off
+  EXPECT_EQ(invalidArgumentMessage([&] { s.check(); }), "");
+  FrameSegmentOptions f;
+  f.maxSide = 8;
+  EXPECT_EQ(invalidArgumentMessage([&] { f.check(); }), "FrameSegmentOptions::maxSide must be at least 32 (got 8)");
+  f = {};
+  f.edge.alpha = 0;
+  EXPECT_EQ(invalidArgumentMessage([&] { f.check(); }), "FrameSegmentOptions::edge.alpha must be in (0, 1] (got 0)");
+  f = {};
+  f.seeds.farFactor = -1;
+  EXPECT_EQ(invalidArgumentMessage([&] { f.check(); }), "FrameSegmentOptions::seeds.farFactor must be in [0, 100] (got -1)");
+  f = {};
+  f.background.flatOutlierFraction = 1.5;
+  EXPECT_EQ(invalidArgumentMessage([&] { f.check(); }),
+            "FrameSegmentOptions::background.flatOutlierFraction must be in [0, 1] (got 1.5)");
+  // The entry functions check their options.
+  const cv::Mat img(64, 64, CV_8UC3, cv::Scalar(255, 255, 255));
+  s = {};
+  s.paper.growScale = 1;
+  EXPECT_THROW(segmentSketch(img, false, s), std::invalid_argument);
+  f = {};
+  f.edge.band = -1;
+  Skeleton k;
+  k.joints.resize(2, 2);
+  k.joints << 10, 10, 50, 50;
+  k.bones.resize(1, 2);
+  k.bones << 0, 1;
+  EXPECT_THROW(segmentFrame(img, k, {}, f), std::invalid_argument);
 }
 
 }  // namespace

@@ -5,10 +5,25 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "sketchanim/core/option_check.h"
+
 namespace sketchanim {
+
+void CameraMotionOptions::check() const {
+  const auto fail = [](const char* field, double v, const char* want) { throwBadOption("CameraMotionOptions", field, v, want); };
+  if (maxCorners < 0) fail("maxCorners", maxCorners, ">= 0");
+  if (!(minDistance >= 0 && std::isfinite(minDistance))) fail("minDistance", minDistance, "finite and >= 0");
+  if (minCorners < 0) fail("minCorners", minCorners, ">= 0");
+  if (!(inlierTolerance > 0 && std::isfinite(inlierTolerance))) fail("inlierTolerance", inlierTolerance, "finite and > 0");
+  if (!(minInlierFraction >= 0 && minInlierFraction <= 1)) fail("minInlierFraction", minInlierFraction, "in [0, 1]");
+  if (!(minMotion >= 0 && std::isfinite(minMotion))) fail("minMotion", minMotion, "finite and >= 0");
+  if (lkWindow < 3) fail("lkWindow", lkWindow, "at least 3");
+  if (lkLevels < 0 || lkLevels > 10) fail("lkLevels", lkLevels, "in 0..10");
+}
 
 std::vector<cv::Point2f> backgroundCorners(const cv::Mat& gray, const cv::Mat& allowed,
                                            const CameraMotionOptions& opt) {
+  opt.check();
   std::vector<cv::Point2f> corners;
   if (gray.empty() || opt.maxCorners <= 0) return corners;
   const double diag = std::hypot(gray.cols, gray.rows);
@@ -24,6 +39,7 @@ namespace {
 /// takes either) of size `size`.
 CameraMotionResult estimate(cv::InputArray in0, const std::vector<cv::Point2f>& corners0, cv::InputArray in1,
                             cv::Size size, const CameraMotionOptions& opt, const Similarity2& guess) {
+  opt.check();
   CameraMotionResult res;
   if (static_cast<int>(corners0.size()) < opt.minCorners) return res;
   const int W = size.width, H = size.height;

@@ -35,6 +35,9 @@ struct CameraMotionOptions {
   /// Pyramidal LK window and pyramid levels.
   int lkWindow = 21;
   int lkLevels = 4;
+
+  /// Throws std::invalid_argument naming the first field out of range.
+  void check() const;
 };
 
 enum class CameraMotionStatus { Still, Moved, Unreliable };
@@ -51,7 +54,8 @@ struct CameraMotionResult {
 };
 
 /// Corners of a grey CV_8UC1 image where `allowed` (CV_8UC1, same size, or
-/// empty for everywhere) is non-zero.
+/// empty for everywhere) is non-zero. The estimates below and this throw
+/// std::invalid_argument when opt.check() does.
 std::vector<cv::Point2f> backgroundCorners(const cv::Mat& gray, const cv::Mat& allowed,
                                            const CameraMotionOptions& opt = {});
 

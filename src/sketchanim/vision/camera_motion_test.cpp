@@ -6,11 +6,13 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <random>
 
 #include "sketchanim/vision/camera_motion.h"
+#include "test_util.h"
 
 namespace sketchanim {
 namespace {
@@ -269,6 +271,24 @@ TEST(CameraMotion, StillAndFlatPictures) {
   // Mismatched sizes: unreliable.
   EXPECT_EQ(estimateCameraMotion(g0, p0, flat(cv::Rect(0, 0, 100, 100)).clone()).status,
             CameraMotionStatus::Unreliable);
+}
+
+TEST(CameraMotionOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { CameraMotionOptions{}.check(); }), "");
+  CameraMotionOptions o;
+  o.lkWindow = 1;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "CameraMotionOptions::lkWindow must be at least 3 (got 1)");
+  o = {};
+  o.minInlierFraction = 2;
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "CameraMotionOptions::minInlierFraction must be in [0, 1] (got 2)");
+  o = {};
+  o.minMotion = 0;  // every fit counts as motion
+  EXPECT_EQ(invalidArgumentMessage([&] { o.check(); }), "");
+  o.inlierTolerance = 0;
+  const cv::Mat g = texture(64, 3);
+  EXPECT_THROW(estimateCameraMotion(g, backgroundCorners(g, cv::Mat()), g, o), std::invalid_argument);
+  EXPECT_THROW(backgroundCorners(g, cv::Mat(), o), std::invalid_argument);
 }
 
 }  // namespace
