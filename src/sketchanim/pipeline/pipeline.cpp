@@ -22,6 +22,7 @@
 #include "sketchanim/rig/mesh_quality.h"
 #include "sketchanim/render/render.h"
 #include "sketchanim/segment/segment.h"
+#include "sketchanim/tracking/track_loop.h"
 
 namespace sketchanim {
 
@@ -230,7 +231,7 @@ PipelineOptions PipelineOptions::best() { return PipelineOptions{}; }
 
 PipelineOptions PipelineOptions::fast() {
   PipelineOptions o;
-  o.track.mode = TrackerMode::Fast;
+  o.track = TrackOptions::fast();
   // Frame 0 segmented at a lower working size: half GrabCut's time, the same
   // mean IoU on the synthetic frames (see FrameSegmentOptions::maxSide).
   o.frameSegment.maxSide = 256;
@@ -366,29 +367,24 @@ void finishRig(Run& run, std::future<Rig>& rig) {
 }
 
 // Stage 6: the video's skeleton tracked, streamed frame by frame.
-void trackVideo(Run& run, FrameSource& video, const cv::Mat& frame0) {
+void trackSkeleton(Run& run, FrameSource& video, const cv::Mat& frame0) {
   PipelineResult& r = run.r;
-  const Skeleton& skeleton = run.input.videoSkeleton;
   StageTimer t(r.timings, Stage::Track);
-  SkeletonTracker tracker(skeleton, frame0, r.frameMask, run.options.track);
-  r.tracks.width = frame0.cols;
-  r.tracks.height = frame0.rows;
-  r.tracks.fps = video.fps() > 0 ? video.fps() : 24.0;
-  r.tracks.joints = skeleton.names;
-  TrackStep first = tracker.first();
-  r.tracks.positions.push_back(first.positions);
-  r.tracks.visible.push_back(first.visible);
-  int expected = std::max(1, video.frameCount());
-  cv::Mat frame;
-  while (video.read(frame)) {
+  int index = 0;
+  auto nextFrame = [&](cv::Mat& frame) {
+    if (!video.read(frame)) return false;
+    ++index;
     if (frame.size() != frame0.size())
-      throw PipelineInputError(Src::Video, "frame " + std::to_string(r.tracks.frameCount()) + " has another size than frame 0");
-    TrackStep s = tracker.step(frame);
-    requireFinite(s.positions.allFinite(), "the tracks of frame " + std::to_string(r.tracks.frameCount()));
-    r.tracks.positions.push_back(s.positions);
-    r.tracks.visible.push_back(s.visible);
-    run.progress(Stage::Track, std::min(1.0, r.tracks.frameCount() / static_cast<double>(expected)));
-  }
+      throw PipelineInputError(Src::Video, "frame " + std::to_string(index) + " has another size than frame 0");
+    return true;
+  };
+  const int expected = std::max(1, video.frameCount());
+  auto onStep = [&](int f, const TrackStep& s) {
+    requireFinite(s.positions.allFinite(), "the tracks of frame " + std::to_string(f));
+    run.progress(Stage::Track, std::min(1.0, (f + 1) / static_cast<double>(expected)));
+  };
+  r.tracks = trackVideo(run.input.videoSkeleton, frame0, r.frameMask, video.fps() > 0 ? video.fps() : 24.0, nextFrame,
+                        run.options.track, onStep);
   run.progress(Stage::Track, 1);
 }
 
@@ -559,7 +555,7 @@ PipelineResult animate(const PipelineInput& input, FrameSource& video, const Pip
   segmentInputs(run, video, frame0);
   mapSkeleton(run);
   std::future<Rig> rig = startRig(run);
-  trackVideo(run, video, frame0);
+  trackSkeleton(run, video, frame0);
   const std::vector<Eigen::MatrixX2d> motion = transferTrackedMotion(run);
   finishRig(run, rig);
   orderDepth(run);
