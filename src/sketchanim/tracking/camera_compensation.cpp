@@ -52,8 +52,6 @@ double cornerMotion(const Similarity2& S, cv::Size size) {
 
 }  // namespace
 
-Vec2 applySimilarity(const Similarity2& S, const Vec2& p) { return S.leftCols<2>() * p + S.col(2); }
-
 CameraCompensation::CameraCompensation(const cv::Mat& gray0, const std::vector<cv::Mat>& pyr0, const cv::Mat& mask,
                                        const CharacterPose& character, const CameraMotionOptions& estimate)
     : estimate_(estimate), gray0_(gray0), pyr0_(pyr0), workSize_(gray0.size()), prevRaw_(gray0) {

@@ -75,7 +75,4 @@ class CameraCompensation {
   double margin_ = 8;                  ///< the character's margin (work pixels)
 };
 
-/// p mapped by S.
-Vec2 applySimilarity(const Similarity2& S, const Vec2& p);
-
 }  // namespace sketchanim::tracking
