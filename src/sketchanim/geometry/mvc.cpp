@@ -6,6 +6,9 @@
 #include <cmath>
 #include <limits>
 
+#include "sketchanim/core/option_check.h"
+#include "sketchanim/geometry/segment_point.h"
+
 namespace sketchanim {
 
 namespace {
@@ -64,17 +67,13 @@ BoundaryPoint closestBoundaryPoint(const Eigen::MatrixX2d& poly, const Eigen::Ve
   BoundaryPoint best;
   best.distance = std::numeric_limits<double>::infinity();
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector2d a = poly.row(i).transpose(), b = poly.row((i + 1) % n).transpose();
-    const Eigen::Vector2d e = b - a;
-    const double len2 = e.squaredNorm();
-    const double t = len2 > 0 ? std::clamp((x - a).dot(e) / len2, 0.0, 1.0) : 0.0;
-    const Eigen::Vector2d q = a + t * e;
-    const double dist = (x - q).norm();
+    const SegmentPoint q = nearestOnSegment(x, poly.row(i).transpose(), poly.row((i + 1) % n).transpose());
+    const double dist = (q.point - x).norm();
     if (dist < best.distance) {
       best.distance = dist;
-      best.point = q;
+      best.point = q.point;
       best.edge = i;
-      best.t = t;
+      best.t = q.t;
     }
   }
   return best;
@@ -92,7 +91,13 @@ bool insidePolygon(const Eigen::MatrixX2d& poly, const Eigen::Vector2d& x) {
   return closestBoundaryPoint(poly, x).distance <= 1e-9 * bboxDiagonal(poly);
 }
 
+void MoveInsideOptions::check() const {
+  if (!(depth >= 0 && std::isfinite(depth))) throwBadOption("MoveInsideOptions", "depth", depth, "finite and >= 0");
+  if (!(maxDepth >= 0 && std::isfinite(maxDepth))) throwBadOption("MoveInsideOptions", "maxDepth", maxDepth, "finite and >= 0");
+}
+
 MovedPoint moveInside(const Eigen::MatrixX2d& poly, const Eigen::Vector2d& x, const MoveInsideOptions& o) {
+  o.check();
   MovedPoint out;
   out.point = x;
   if (poly.rows() < 3 || insidePolygon(poly, x)) return out;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -151,7 +152,7 @@ TEST(SegmentSketch, LightFillEnclosedByThickPartsIsFilled) {
     EXPECT_GE(maskIoU(r.mask, truth), paperInside ? 0.95 : 0.98) << "paper inside: " << paperInside;
     // Without the colour test the fill is taken for an opening.
     SketchSegmentOptions off;
-    off.holePaperDarkness = 0;
+    off.paper.holeDarkness = 0;
     if (!paperInside) {
       EXPECT_EQ(segmentSketch(img, false, off).mask.at<uchar>(160, 180), 0);
     }
@@ -182,7 +183,7 @@ TEST(SegmentSketch, LargeSketchIsSegmentedReducedAtFullSize) {
   // The reduced copy is what was segmented: the full-resolution model
   // (maxSide 0) gives a mask of the same quality, not the same bits.
   SketchSegmentOptions full;
-  full.maxSide = 0;
+  full.paper.maxSide = 0;
   SegmentResult rf = segmentSketch(img, false, full);
   ASSERT_EQ(rf.status, SegmentStatus::Ok);
   EXPECT_GE(maskIoU(rf.mask, truth), 0.97);
@@ -192,7 +193,7 @@ TEST(SegmentSketch, LargeSketchIsSegmentedReducedAtFullSize) {
   small.sketchSide = 800;
   SynthCase cs = makeSynthCase(small);
   SketchSegmentOptions exact;
-  exact.maxSide = 800;
+  exact.paper.maxSide = 800;
   EXPECT_EQ(cv::countNonZero(segmentSketch(cs.sketch, false).mask != segmentSketch(cs.sketch, false, full).mask), 0);
   EXPECT_EQ(cv::countNonZero(segmentSketch(cs.sketch, false, exact).mask != segmentSketch(cs.sketch, false, full).mask), 0);
 }
@@ -324,7 +325,7 @@ TEST(SegmentFrame, BoneAcrossTheBackgroundIsNotForcedIn) {
   EXPECT_EQ(r.mask.at<uchar>(inBend), 0);
   EXPECT_GE(maskIoU(r.mask, mask), 0.96);
   FrameSegmentOptions old;
-  old.boneBackgroundFraction = 0;
+  old.seeds.boneBackgroundFraction = 0;
   EXPECT_EQ(segmentFrame(img, s, {}, old).mask.at<uchar>(inBend), 255);
 }
 
@@ -364,7 +365,7 @@ TEST(SegmentFrame, PanningCameraAlignsTheSamplesBeforeTheMedian) {
   const double aligned = maskIoU(r.mask, truth);
   EXPECT_GE(aligned, 0.93);
   FrameSegmentOptions off;
-  off.alignSamples = false;
+  off.background.alignSamples = false;
   const double unaligned = maskIoU(segmentFrame(frames[3], figureSkeleton(80), frames, off).mask, truth);
   EXPECT_LT(unaligned, aligned - 0.05) << "aligned " << aligned << " unaligned " << unaligned;
 }
@@ -390,9 +391,9 @@ TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
   EXPECT_GE(maskIoU(r.mask, c.frameCutout), 0.90);
   // The old rule (the border test alone) takes the flat model and the clutter.
   FrameSegmentOptions old;
-  old.flatOutlierFraction = 1;
-  old.farFactor = 0;
-  old.edgeBand = 0;
+  old.background.flatOutlierFraction = 1;
+  old.seeds.farFactor = 0;
+  old.edge.band = 0;
   SegmentResult before = segmentFrame(frames[0], c.videoSkeleton, frames, old);
   EXPECT_EQ(before.method, "background");
   EXPECT_LT(maskIoU(before.mask, c.frameCutout), maskIoU(r.mask, c.frameCutout) - 0.05)
@@ -400,7 +401,7 @@ TEST(SegmentFrame, ClutteredSyntheticCaseUsesTheMedianBackground) {
 }
 
 // Matting of the edge: a blurred disc (like a motion-blurred or defocused
-// edge) on a flat background is cut where the disc covers edgeAlpha of the
+// edge) on a flat background is cut where the disc covers edge.alpha of the
 // pixel: by default 0.1 (the soft edge inside, as in cut-outs), with 0.5
 // the sharp disc, not the halo.
 TEST(SegmentFrame, BlurredEdgeIsCutAtTheMixingFraction) {
@@ -423,12 +424,12 @@ TEST(SegmentFrame, BlurredEdgeIsCutAtTheMixingFraction) {
   EXPECT_GE(maskIoU(r.mask, soft), 0.97);
   EXPECT_NEAR(cv::countNonZero(r.mask) / static_cast<double>(cv::countNonZero(soft)), 1.0, 0.03);
   FrameSegmentOptions half;
-  half.edgeAlpha = 0.5;
+  half.edge.alpha = 0.5;
   SegmentResult h = segmentFrame(img, s, {}, half);
   EXPECT_GE(maskIoU(h.mask, sharp), 0.97);
   // Area within 3% of the sharp disc's (the soft edge alone adds ~10%).
   EXPECT_NEAR(cv::countNonZero(h.mask) / static_cast<double>(cv::countNonZero(sharp)), 1.0, 0.03);
-  half.edgeBand = 0;
+  half.edge.band = 0;
   SegmentResult plain = segmentFrame(img, s, {}, half);
   EXPECT_LT(maskIoU(plain.mask, sharp), maskIoU(h.mask, sharp));
 }
@@ -509,6 +510,51 @@ TEST(SegmentCli, DebugPicturesOfMaskBoundaryAndMesh) {
   ASSERT_EQ(plain.exitCode, 0) << plain.err;
   EXPECT_TRUE(std::filesystem::exists(dir / "debug2" / "mask_overlay.png"));
   EXPECT_FALSE(std::filesystem::exists(dir / "debug2" / "mesh.png"));
+}
+
+TEST(SegmentOptions, CheckNamesTheFieldAndTheValue) {
+  using sketchanim::testing::invalidArgumentMessage;
+  EXPECT_EQ(invalidArgumentMessage([] { SketchSegmentOptions{}.check(); }), "");
+  EXPECT_EQ(invalidArgumentMessage([] { FrameSegmentOptions{}.check(); }), "");
+  SketchSegmentOptions s;
+  s.alphaThreshold = 300;
+  EXPECT_EQ(invalidArgumentMessage([&] { s.check(); }), "SketchSegmentOptions::alphaThreshold must be in 0..255 (got 300)");
+  s = {};
+  s.paper.maxSide = 10;
+  EXPECT_EQ(invalidArgumentMessage([&] { s.check(); }), "SketchSegmentOptions::paper.maxSide must be 0 or at least 64 (got 10)");
+  s = {};
+  s.paper.darkThreshold = 0;
+  EXPECT_EQ(invalidArgumentMessage([&] { s.check(); }), "SketchSegmentOptions::paper.darkThreshold must be in (0, 1) (got 0)");
+  s = {};
+  s.paper.maxSide = 0;  // full resolution
+  s.paper.holeDarkness = 0;  // the hole colour test off
+  EXPECT_EQ(invalidArgumentMessage([&] { s.check(); }), "");
+  FrameSegmentOptions f;
+  f.maxSide = 8;
+  EXPECT_EQ(invalidArgumentMessage([&] { f.check(); }), "FrameSegmentOptions::maxSide must be at least 32 (got 8)");
+  f = {};
+  f.edge.alpha = 0;
+  EXPECT_EQ(invalidArgumentMessage([&] { f.check(); }), "FrameSegmentOptions::edge.alpha must be in (0, 1] (got 0)");
+  f = {};
+  f.seeds.farFactor = -1;
+  EXPECT_EQ(invalidArgumentMessage([&] { f.check(); }), "FrameSegmentOptions::seeds.farFactor must be in [0, 100] (got -1)");
+  f = {};
+  f.background.flatOutlierFraction = 1.5;
+  EXPECT_EQ(invalidArgumentMessage([&] { f.check(); }),
+            "FrameSegmentOptions::background.flatOutlierFraction must be in [0, 1] (got 1.5)");
+  // The entry functions check their options.
+  const cv::Mat img(64, 64, CV_8UC3, cv::Scalar(255, 255, 255));
+  s = {};
+  s.paper.growScale = 1;
+  EXPECT_THROW(segmentSketch(img, false, s), std::invalid_argument);
+  f = {};
+  f.edge.band = -1;
+  Skeleton k;
+  k.joints.resize(2, 2);
+  k.joints << 10, 10, 50, 50;
+  k.bones.resize(1, 2);
+  k.bones << 0, 1;
+  EXPECT_THROW(segmentFrame(img, k, {}, f), std::invalid_argument);
 }
 
 }  // namespace
