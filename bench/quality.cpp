@@ -18,6 +18,7 @@
 // sketch driven by the true motion).
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <stdexcept>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -747,8 +748,10 @@ int main(int argc, char** argv) {
   trackOpt.search.boneSearch = !noBoneSearch;
   trackOpt.search.coarseShiftVerify = !noShiftVerify;
   trackOpt.camera.enabled = !noCameraMotion;
-  if (std::string problem = trackOpt.check(); !problem.empty()) {
-    std::fprintf(stderr, "tracker options: %s\n", problem.c_str());
+  try {
+    trackOpt.check();
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%s\n", e.what());
     return 2;
   }
 

@@ -72,7 +72,7 @@ struct SkeletonTracker::Impl {
 
 SkeletonTracker::Impl::Impl(const Skeleton& s, const cv::Mat& frame0, const cv::Mat& mask0, const TrackOptions& options)
     : opt(options), frameSize(frame0.size()), backoff(options.redetect.maxWait) {
-  if (std::string problem = opt.check(); !problem.empty()) throw std::invalid_argument("SkeletonTracker: " + problem);
+  opt.check();
   if (std::string problem = skeletonProblem(s); !problem.empty()) throw std::invalid_argument("SkeletonTracker: " + problem);
   if (frame0.empty()) throw std::invalid_argument("SkeletonTracker: empty frame 0");
   if (!mask0.empty() && (mask0.size() != frame0.size() || mask0.type() != CV_8UC1))

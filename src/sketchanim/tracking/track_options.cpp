@@ -1,9 +1,10 @@
 #include "sketchanim/tracking/track_options.h"
 
 #include <cmath>
-#include <sstream>
+#include <stdexcept>
 
 #include "sketchanim/core/error.h"
+#include "sketchanim/core/option_check.h"
 
 namespace sketchanim {
 
@@ -41,42 +42,31 @@ TrackOptions TrackOptions::fast() {
 
 TrackOptions TrackOptions::preset(TrackerMode mode) { return mode == TrackerMode::Fast ? fast() : best(); }
 
-namespace {
-
-template <class T>
-std::string must(const char* name, const char* rule, T value) {
-  std::ostringstream s;
-  s << name << " must be " << rule << ", got " << value;
-  return s.str();
-}
-
-}  // namespace
-
-std::string TrackOptions::check() const {
+void TrackOptions::check() const {
   // Written so that NaN fails every test.
-  if (workMaxSide != 0 && workMaxSide < 32) return must("workMaxSide", "0 (never downscale) or at least 32", workMaxSide);
-  if (points.maxPoints < 1) return must("points.maxPoints", "at least 1", points.maxPoints);
-  if (!(points.bandRadius >= 0) || !std::isfinite(points.bandRadius))
-    return must("points.bandRadius", ">= 0 (0: automatic)", points.bandRadius);
-  if (!(points.neighbourhoodRadius >= 0) || !std::isfinite(points.neighbourhoodRadius))
-    return must("points.neighbourhoodRadius", ">= 0 (0: automatic)", points.neighbourhoodRadius);
-  if (!(flow.fbThreshold > 0) || !std::isfinite(flow.fbThreshold)) return must("flow.fbThreshold", "> 0", flow.fbThreshold);
-  if (flow.rematchInterval < 1) return must("flow.rematchInterval", "at least 1", flow.rematchInterval);
+  const auto fail = [](const char* field, double v, const char* want) { throwBadOption("TrackOptions", field, v, want); };
+  if (workMaxSide != 0 && workMaxSide < 32) fail("workMaxSide", workMaxSide, "0 (never downscale) or at least 32");
+  if (points.maxPoints < 1) fail("points.maxPoints", points.maxPoints, "at least 1");
+  if (!(points.bandRadius >= 0 && std::isfinite(points.bandRadius)))
+    fail("points.bandRadius", points.bandRadius, "finite and >= 0 (0: automatic)");
+  if (!(points.neighbourhoodRadius >= 0 && std::isfinite(points.neighbourhoodRadius)))
+    fail("points.neighbourhoodRadius", points.neighbourhoodRadius, "finite and >= 0 (0: automatic)");
+  if (!(flow.fbThreshold > 0 && std::isfinite(flow.fbThreshold))) fail("flow.fbThreshold", flow.fbThreshold, "finite and > 0");
+  if (flow.rematchInterval < 1) fail("flow.rematchInterval", flow.rematchInterval, "at least 1");
   if (search.coarseShift && mode != TrackerMode::Best)
-    return "search.coarseShift needs mode best (it is verified against the dense flow); TrackOptions::fast() turns it off";
+    throw std::invalid_argument(
+        "TrackOptions::search.coarseShift must be off with mode fast (it is verified against the dense flow; "
+        "TrackOptions::fast() turns it off)");
   if (!(visibility.regionWholeBoneRatio >= 0))
-    return must("visibility.regionWholeBoneRatio", ">= 0 (0: off)", visibility.regionWholeBoneRatio);
-  if (!(visibility.regionMaxReach >= 0)) return must("visibility.regionMaxReach", ">= 0 (0: off)", visibility.regionMaxReach);
-  if (!(visibility.lostAgreeGrey > 0)) return must("visibility.lostAgreeGrey", "> 0", visibility.lostAgreeGrey);
+    fail("visibility.regionWholeBoneRatio", visibility.regionWholeBoneRatio, ">= 0 (0: off)");
+  if (!(visibility.regionMaxReach >= 0)) fail("visibility.regionMaxReach", visibility.regionMaxReach, ">= 0 (0: off)");
+  if (!(visibility.lostAgreeGrey > 0)) fail("visibility.lostAgreeGrey", visibility.lostAgreeGrey, "> 0");
   if (!(visibility.lostAgreeFraction >= 0 && visibility.lostAgreeFraction <= 1))
-    return must("visibility.lostAgreeFraction", "in [0, 1]", visibility.lostAgreeFraction);
+    fail("visibility.lostAgreeFraction", visibility.lostAgreeFraction, "in [0, 1]");
   if (!(redetect.stepDegrees > 0 && redetect.stepDegrees <= 60))
-    return must("redetect.stepDegrees", "in (0, 60]", redetect.stepDegrees);
-  if (redetect.maxWait < 1) return must("redetect.maxWait", "at least 1", redetect.maxWait);
-  if (camera.estimate.maxCorners < 1) return must("camera.estimate.maxCorners", "at least 1", camera.estimate.maxCorners);
-  if (camera.estimate.lkWindow < 3) return must("camera.estimate.lkWindow", "at least 3", camera.estimate.lkWindow);
-  if (camera.estimate.lkLevels < 0) return must("camera.estimate.lkLevels", ">= 0", camera.estimate.lkLevels);
-  return "";
+    fail("redetect.stepDegrees", redetect.stepDegrees, "in (0, 60]");
+  if (redetect.maxWait < 1) fail("redetect.maxWait", redetect.maxWait, "at least 1");
+  camera.estimate.check();
 }
 
 }  // namespace sketchanim

@@ -133,9 +133,10 @@ struct TrackOptions {
   /// best() or fast().
   static TrackOptions preset(TrackerMode mode);
 
-  /// The first nonsense value as a one-line message naming the option
-  /// ("flow.fbThreshold must be > 0, got -1"), or "" when all make sense.
-  std::string check() const;
+  /// Throws std::invalid_argument naming the first option out of range
+  /// ("TrackOptions::flow.fbThreshold must be finite and > 0 (got -1)"); the
+  /// camera estimate's as CameraMotionOptions::check() does.
+  void check() const;
 
  private:
   static CameraMotionOptions trackerCameraEstimate();

@@ -8,6 +8,7 @@
 
 #include "sketchanim/tracking/test_scenes.h"
 #include "sketchanim/tracking/track.h"
+#include "test_util.h"
 
 namespace sketchanim {
 namespace {
@@ -39,8 +40,8 @@ TEST(TrackOptions, BestIsTheDefaultsAndFastDiffersWhereItShould) {
   EXPECT_EQ(fast.camera.estimate.maxCorners, best.camera.estimate.maxCorners);
   EXPECT_EQ(TrackOptions::preset(TrackerMode::Fast).points.maxPoints, fast.points.maxPoints);
   EXPECT_EQ(TrackOptions::preset(TrackerMode::Best).points.maxPoints, best.points.maxPoints);
-  EXPECT_EQ(best.check(), "");
-  EXPECT_EQ(fast.check(), "");
+  EXPECT_EQ(testing::invalidArgumentMessage([&] { best.check(); }), "");
+  EXPECT_EQ(testing::invalidArgumentMessage([&] { fast.check(); }), "");
 }
 
 TEST(TrackOptions, CheckRefusesNonsenseNamingTheOption) {
@@ -66,23 +67,25 @@ TEST(TrackOptions, CheckRefusesNonsenseNamingTheOption) {
       {"redetect.stepDegrees", [](TrackOptions& o) { o.redetect.stepDegrees = 0; }},
       {"redetect.stepDegrees", [](TrackOptions& o) { o.redetect.stepDegrees = 90; }},
       {"redetect.maxWait", [](TrackOptions& o) { o.redetect.maxWait = 0; }},
-      {"camera.estimate.maxCorners", [](TrackOptions& o) { o.camera.estimate.maxCorners = 0; }},
-      {"camera.estimate.lkWindow", [](TrackOptions& o) { o.camera.estimate.lkWindow = 1; }},
   };
   for (const Bad& b : bad) {
     TrackOptions o;
     b.set(o);
-    const std::string problem = o.check();
-    EXPECT_EQ(problem.rfind(b.option, 0), 0u) << b.option << ": " << problem;
+    const std::string problem = testing::invalidArgumentMessage([&] { o.check(); });
+    EXPECT_EQ(problem.rfind(std::string("TrackOptions::") + b.option + " must be", 0), 0u) << b.option << ": " << problem;
     EXPECT_EQ(problem.find('\n'), std::string::npos) << problem;
   }
+  // The camera estimate's options are checked as camera_motion.h checks them.
+  TrackOptions cam;
+  cam.camera.estimate.lkWindow = 1;
+  EXPECT_EQ(testing::invalidArgumentMessage([&] { cam.check(); }), "CameraMotionOptions::lkWindow must be at least 3 (got 1)");
   // Off switches and automatic values are fine.
   TrackOptions o;
   o.workMaxSide = 0;
   o.points.bandRadius = 0;
   o.visibility.regionMaxReach = 0;
   o.redetect.enabled = o.camera.enabled = o.search.boneSearch = false;
-  EXPECT_EQ(o.check(), "");
+  EXPECT_EQ(testing::invalidArgumentMessage([&] { o.check(); }), "");
 }
 
 TEST(TrackOptions, TheTrackerRefusesWhatCheckRefuses) {
@@ -90,12 +93,9 @@ TEST(TrackOptions, TheTrackerRefusesWhatCheckRefuses) {
   const cv::Mat frame = testing::noiseTexture({64, 64}, 1, CV_8UC3);
   TrackOptions o;
   o.flow.fbThreshold = -1;
-  try {
-    SkeletonTracker t(s, frame, cv::Mat(), o);
-    FAIL() << "accepted flow.fbThreshold -1";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_EQ(std::string(e.what()), "SkeletonTracker: " + o.check());
-  }
+  const std::string refused = testing::invalidArgumentMessage([&] { o.check(); });
+  EXPECT_NE(refused, "");
+  EXPECT_EQ(testing::invalidArgumentMessage([&] { SkeletonTracker t(s, frame, cv::Mat(), o); }), refused);
   o = TrackOptions::best();
   o.mode = TrackerMode::Fast;  // a mode without its preset
   EXPECT_THROW(SkeletonTracker(s, frame, cv::Mat(), o), std::invalid_argument);
