@@ -23,12 +23,15 @@ inline Eigen::Vector2d applySimilarity(const Similarity2& S, const Eigen::Vector
 }
 
 /// Least-squares similarity b ~ S(a) over the pairs with use[i] != 0
-/// (closed form, complex numbers). A translation when the used points of `a`
+/// (closed form in complex numbers, the 2D case of Umeyama 1991,
+/// "Least-squares estimation of transformation parameters between two point
+/// patterns"). A translation when the used points of `a`
 /// coincide; the identity when no pair is used.
 Similarity2 fitSimilarity(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b,
                           const std::vector<unsigned char>& use);
 
-/// RANSAC over two-pair samples drawn from a fixed sequence (deterministic:
+/// RANSAC (Fischler & Bolles 1981, "Random sample consensus") over two-pair
+/// samples drawn from a fixed sequence (deterministic:
 /// the same pairs give the same fit), then a least-squares refit on the
 /// pairs within `tolerance` px, whose flags end in `inliers`. Returns false
 /// (and S untouched) with fewer than two usable pairs.

@@ -105,7 +105,7 @@ Grid rasterise(const Eigen::MatrixX2d& bs, int cells) {
   return g;
 }
 
-// Dijkstra over the inside cells (8-neighbours) from src; step cost = length *
+// Dijkstra (1959) over the inside cells (8-neighbours) from src; step cost = length *
 // (1 + medial / dt) (medial = 0: plain geodesic distance). Distances in cells.
 void geodesic(const Grid& g, int src, double medial, std::vector<double>& dist, std::vector<int>* parent) {
   const int n = g.W * g.H;

@@ -74,10 +74,12 @@ struct MeshResult {
 
 /// Triangulates the inside of `boundary` (#P by 2, simple, positive shoelace
 /// area, closed implicitly) with `skeleton`'s joints (#J) and bones as
-/// vertices. Throws nothing for bad geometry: returns status Error with a
-/// message (fewer than 3 points, non-finite values, zero area, a joint far
-/// outside). Status Warning when some bone samples were clipped. Throws
-/// std::invalid_argument when options.check() does.
+/// vertices. A joint on the boundary or outside it (up to twice the spacing)
+/// is spliced into the nearest boundary edge, so that it is still a mesh
+/// vertex. Throws nothing for bad geometry: returns status Error with a
+/// message (fewer than 3 points, non-finite values, zero area, a joint
+/// farther outside). Status Warning when some bone samples were clipped.
+/// Throws std::invalid_argument when options.check() does.
 MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
                      const MeshOptions& options = {});
 

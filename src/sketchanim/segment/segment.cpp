@@ -273,12 +273,15 @@ cv::Mat nearestColour(const cv::Mat& bgr, const cv::Mat& from, cv::Mat* distance
 // Edge refinement by matting: in a band of `band` px on both sides of the
 // mask's edge, an edge pixel mixes the character's colour F (its nearest
 // pixel well inside the mask) with the background's B (the model, or the
-// nearest pixel well outside): I = B + alpha (F - B). It is inside when
+// nearest pixel well outside): I = B + alpha (F - B), the compositing
+// equation (Porter & Duff 1984, "Compositing digital images"), alpha its
+// least-squares solution for known F and B as in Chuang, Curless, Salesin,
+// Szeliski 2001, "A Bayesian approach to digital matting". It is inside when
 // alpha >= minAlpha (1/2: the edge lands where an anti-aliased or
-// motion-blurred edge is half covered). Pixels that are no such mix (farther than mixTolerance
-// |F - B| from the line: a dark outline), where F and B differ by less than
-// minContrast (Euclidean, 0..255), or far from any inner pixel (thin
-// parts) keep their label.
+// motion-blurred edge is half covered). Pixels that are no such mix (farther
+// than mixTolerance |F - B| from the line: a dark outline), where F and B
+// differ by less than minContrast (Euclidean, 0..255), or far from any inner
+// pixel (thin parts) keep their label.
 cv::Mat refineEdge(const cv::Mat& bgr, const cv::Mat& bin, const cv::Mat& model, int band, double minContrast,
                    double mixTolerance, double minAlpha) {
   cv::Mat inner, outer;
@@ -755,18 +758,12 @@ cv::Mat initialLabels(const SkeletonSeeds& seeds, const BackgroundModel& model, 
 
 cv::Mat foreground(const cv::Mat& gc) { return (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD); }
 
-// Skeleton prior: every part of the character surrounds a bone. Each bone's
-// radius is estimated from the first cut bin (twice the median distance of
-// the pixels nearest to it); pixels farther than farFactor radii from every
-// bone (and, with a model, like the background) are sure background, and
-// the cut is redone from the first cut's colour models (no k-means start:
-// one more iteration is enough once the far pixels are fixed).
-void skeletonPrior(const cv::Mat& bgr, const Skeleton& skeleton, double factor, const SkeletonSeeds& seeds,
-                   const BackgroundModel& model, double farFactor, cv::Mat& gc, cv::Mat& bgdModel, cv::Mat& fgdModel,
-                   cv::Mat& bin) {
-  const int W = bgr.cols, H = bgr.rows, nb = skeleton.boneCount();
-  // Nearest bone and distance to it per pixel (centre).
-  cv::Mat nearest(H, W, CV_32S), distance(H, W, CV_32F);
+// The nearest bone (index) and the distance to it (px) of every pixel
+// centre at the working size.
+void boneDistances(const Skeleton& skeleton, double factor, cv::Size size, cv::Mat& nearest, cv::Mat& distance) {
+  const int W = size.width, H = size.height, nb = skeleton.boneCount();
+  nearest.create(H, W, CV_32S);
+  distance.create(H, W, CV_32F);
   std::vector<Eigen::Vector2d> a(static_cast<size_t>(nb)), b(static_cast<size_t>(nb));
   for (int k = 0; k < nb; ++k) {
     a[static_cast<size_t>(k)] = skeleton.joints.row(skeleton.bones(k, 0)).transpose() * factor;
@@ -787,12 +784,19 @@ void skeletonPrior(const cv::Mat& bgr, const Skeleton& skeleton, double factor, 
       dr[x] = static_cast<float>(std::sqrt(best));
     }
   }
+}
+
+// Each bone's radius from the cut bin: twice the median distance of the
+// pixels nearest to it, at least half the drawn bone, at most 0.3 of the
+// skeleton box's diagonal.
+std::vector<float> boneRadii(const cv::Mat& bin, const cv::Mat& nearest, const cv::Mat& distance, int nb,
+                             const SkeletonSeeds& seeds) {
   std::vector<std::vector<float>> perBone(static_cast<size_t>(nb));
-  for (int y = 0; y < H; ++y) {
+  for (int y = 0; y < bin.rows; ++y) {
     const uchar* br = bin.ptr<uchar>(y);
     const int* nr = nearest.ptr<int>(y);
     const float* dr = distance.ptr<float>(y);
-    for (int x = 0; x < W; ++x)
+    for (int x = 0; x < bin.cols; ++x)
       if (br[x]) perBone[static_cast<size_t>(nr[x])].push_back(dr[x]);
   }
   std::vector<float> radius(static_cast<size_t>(nb));
@@ -805,6 +809,21 @@ void skeletonPrior(const cv::Mat& bgr, const Skeleton& skeleton, double factor, 
     }
     radius[static_cast<size_t>(k)] = std::min(r, static_cast<float>(0.3 * seeds.diag));
   }
+  return radius;
+}
+
+// Skeleton prior: every part of the character surrounds a bone. Pixels
+// farther than farFactor radii (boneRadii of the first cut) from every bone
+// (and, with a model, like the background) are sure background, and the cut
+// is redone from the first cut's colour models (no k-means start: one more
+// iteration is enough once the far pixels are fixed).
+void skeletonPrior(const cv::Mat& bgr, const Skeleton& skeleton, double factor, const SkeletonSeeds& seeds,
+                   const BackgroundModel& model, double farFactor, cv::Mat& gc, cv::Mat& bgdModel, cv::Mat& fgdModel,
+                   cv::Mat& bin) {
+  const int W = bgr.cols, H = bgr.rows;
+  cv::Mat nearest, distance;
+  boneDistances(skeleton, factor, bgr.size(), nearest, distance);
+  const std::vector<float> radius = boneRadii(bin, nearest, distance, skeleton.boneCount(), seeds);
   cv::Mat far(H, W, CV_8UC1);
   for (int y = 0; y < H; ++y) {
     const int* nr = nearest.ptr<int>(y);

@@ -71,8 +71,10 @@ struct SketchSegmentOptions {
 /// std::invalid_argument when options.check() does.
 SegmentResult segmentSketch(const cv::Mat& bgra, bool hasAlpha, const SketchSegmentOptions& options = {});
 
-/// Options of segmentFrame: GrabCut (Rother, Kolmogorov, Blake 2004) seeded
-/// by the skeleton (bones sure foreground, near them probable foreground),
+/// Options of segmentFrame: GrabCut (Rother, Kolmogorov, Blake 2004,
+/// "GrabCut: interactive foreground extraction using iterated graph cuts";
+/// OpenCV's cv::grabCut) seeded by the skeleton (bones sure foreground,
+/// near them probable foreground),
 /// with a background model when the background is flat or the camera still
 /// (or moving, the sample frames aligned to the first), a second cut with
 /// the skeleton prior, and the edge matted at full resolution (segment.cpp).

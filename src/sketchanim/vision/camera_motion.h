@@ -1,6 +1,9 @@
 // The camera's motion between two frames, from the background: a similarity
 // (scale, rotation, translation) fitted by a deterministic RANSAC to
-// pyramidal Lucas-Kanade tracks of corners that lie away from the character.
+// pyramidal Lucas-Kanade tracks (Lucas & Kanade 1981; Bouguet 2000,
+// "Pyramidal implementation of the Lucas Kanade feature tracker") of corners
+// (Shi & Tomasi 1994, "Good features to track") that lie away from the
+// character.
 // Used by the frame segmentation (aligning sample frames before the median
 // background) and available to the tracker.
 //
