@@ -42,6 +42,7 @@ foreach(src ${SKETCHANIM_SYSTEM_TESTS})
   sketchanim_test(${src} sketchanim_pipeline sketchanim_io sketchanim_eval sketchanim_geometry)
 endforeach()
 target_link_libraries(test_studio PRIVATE PkgConfig::HTTPLIB)  # the API tests talk HTTP
+target_link_libraries(test_studio_enums PRIVATE sketchanim_studio)  # studio/studio_enums.h
 
 # valgrind memcheck on the whole pipeline in process (see the source's header
 # comment for why it links no codec library). Not in sanitizer builds.
