@@ -51,7 +51,8 @@ struct Studio::Project {
   int sketchW = 0, sketchH = 0;
   std::string sketchType;
   std::string videoType;  // "" = no video; the file is dir/video.<type>
-  std::string videoState, videoError, videoJob, videoWarning;
+  VideoState videoState = VideoState::None;
+  std::string videoError, videoJob, videoWarning;
   int videoW = 0, videoH = 0, videoFrames = 0, videoTotalFrames = 0;
   double videoFps = 0;
   int restFrame = 0;
@@ -64,10 +65,11 @@ struct Studio::Project {
 };
 
 struct Studio::Job {
-  std::string id, project, kind;
+  std::string id, project;
+  JobKind kind = JobKind::Frames;
   std::shared_ptr<Project> proj;
   fs::path dir;
-  std::string state = "queued";
+  JobState state = JobState::Queued;
   std::string error;
   std::vector<std::string> warnings;
   json result = nullptr;
@@ -287,7 +289,7 @@ void Studio::stop() {
       finishJob(*j, j->proj.get(), false, "the server is stopping");
     }
     for (auto& [id, j] : jobs_)
-      if (j->state == "running") {
+      if (j->state == JobState::Running) {
         j->cancelRequested = true;
         j->cancelReason = "the server is stopping";
         killChildGroup(j->pid);
@@ -370,10 +372,10 @@ json Studio::projectJson(const Project& p) const {
   if (p.videoType.empty()) {
     j["video"] = nullptr;
   } else {
-    json v = {{"state", p.videoState}, {"type", p.videoType},   {"width", p.videoW},
+    json v = {{"state", std::string(videoStateName(p.videoState))}, {"type", p.videoType},   {"width", p.videoW},
               {"height", p.videoH},    {"fps", p.videoFps},     {"frames", p.videoFrames},
               {"totalFrames", p.videoTotalFrames}, {"warning", p.videoWarning}, {"job", p.videoJob}};
-    if (p.videoState == "failed") v["error"] = p.videoError;
+    if (p.videoState == VideoState::Failed) v["error"] = p.videoError;
     j["video"] = v;
   }
   j["restFrame"] = p.restFrame;
@@ -517,7 +519,7 @@ json Studio::putVideo(const std::string& id, const std::string& uploadPath, cons
       throw ApiError(500, "cannot store the video: " + ec.message());
     }
     p->videoType = type;
-    p->videoState = "queued";
+    p->videoState = VideoState::Queued;
     p->videoError.clear();
     p->videoWarning.clear();
     p->videoW = p->videoH = p->videoFrames = p->videoTotalFrames = 0;
@@ -530,7 +532,7 @@ json Studio::putVideo(const std::string& id, const std::string& uploadPath, cons
     ++p->gens.skeleton;
     clearSketchSkeleton(*p);
     clearResults(*p);
-    auto job = enqueue(*p, "frames", json::object());
+    auto job = enqueue(*p, JobKind::Frames, json::object());
     p->videoJob = job->id;
     jobId = job->id;
   }
@@ -555,7 +557,7 @@ json Studio::putSkeleton(const std::string& id, const json& body) {
   {
     std::lock_guard lk(m_);
     auto p = findProject(id);
-    if (p->videoType.empty() || p->videoState != "ready")
+    if (p->videoType.empty() || p->videoState != VideoState::Ready)
       throw ApiError(409, "the skeleton needs the video first: upload it and wait for its frames job");
     if (restFrame >= p->videoFrames || !fileExists(p->dir / "frames" / frameName(restFrame)))
       throw ApiError(422, "restFrame " + std::to_string(restFrame) + " is not a frame of the video (it has " +
@@ -623,8 +625,8 @@ void requireMappable(const std::string& what, bool sketch, bool video, bool skel
 json Studio::startMap(const std::string& id) {
   std::lock_guard lk(m_);
   auto p = findProject(id);
-  requireMappable("map", p->hasSketch, p->videoState == "ready", !p->skeleton.is_null());
-  return {{"job", enqueue(*p, "map", json::object())->id}};
+  requireMappable("map", p->hasSketch, p->videoState == VideoState::Ready, !p->skeleton.is_null());
+  return {{"job", enqueue(*p, JobKind::Map, json::object())->id}};
 }
 
 json Studio::startAnimate(const std::string& id, const json& body) {
@@ -660,11 +662,11 @@ json Studio::startAnimate(const std::string& id, const json& body) {
   }
   std::lock_guard lk(m_);
   auto p = findProject(id);
-  requireMappable("animate", p->hasSketch, p->videoState == "ready", !p->skeleton.is_null());
-  return {{"job", enqueue(*p, "animate", o)->id}};
+  requireMappable("animate", p->hasSketch, p->videoState == VideoState::Ready, !p->skeleton.is_null());
+  return {{"job", enqueue(*p, JobKind::Animate, o)->id}};
 }
 
-std::shared_ptr<Studio::Job> Studio::enqueue(Project& p, const std::string& kind, json options) {
+std::shared_ptr<Studio::Job> Studio::enqueue(Project& p, JobKind kind, json options) {
   if (stopping_) throw ApiError(503, "the server is stopping");
   if (static_cast<int>(queue_.size()) >= opt_.maxQueued)
     throw ApiError(503, "the job queue is full (" + std::to_string(queue_.size()) + " jobs waiting); try again later");
@@ -691,7 +693,7 @@ void Studio::forgetOldJobs(Project& p) {
   while (static_cast<int>(p.jobs.size()) > opt_.maxJobsPerProject) {
     auto old = std::find_if(p.jobs.begin(), p.jobs.end(), [&](const std::string& jid) {
       auto it = jobs_.find(jid);
-      return it == jobs_.end() || it->second->state == "done" || it->second->state == "failed";
+      return it == jobs_.end() || it->second->state == JobState::Done || it->second->state == JobState::Failed;
     });
     if (old == p.jobs.end()) return;
     if (auto it = jobs_.find(*old); it != jobs_.end()) {
@@ -703,11 +705,11 @@ void Studio::forgetOldJobs(Project& p) {
 }
 
 void Studio::cancelLocked(Job& j, const std::string& reason) {
-  if (j.state == "queued") {
+  if (j.state == JobState::Queued) {
     auto it = std::find_if(queue_.begin(), queue_.end(), [&](const auto& q) { return q.get() == &j; });
     if (it != queue_.end()) queue_.erase(it);
     finishJob(j, j.proj.get(), false, reason);
-  } else if (j.state == "running") {
+  } else if (j.state == JobState::Running) {
     if (!j.cancelRequested) {
       j.cancelRequested = true;
       j.cancelReason = reason;
@@ -725,26 +727,30 @@ void Studio::cancelJob(const std::string& jobId) {
 }
 
 void Studio::finishJob(Job& j, Project* p, bool ok, const std::string& error) {
-  j.state = ok ? "done" : "failed";
+  j.state = ok ? JobState::Done : JobState::Failed;
   j.error = ok ? "" : error;
   j.ended = Clock::now();
   if (!j.hasStarted) j.started = j.ended;
   if (p) {
     --p->activeJobs;
-    if (j.kind == "frames" && p->videoJob == j.id && !ok) {
-      p->videoState = "failed";
+    if (j.kind == JobKind::Frames && p->videoJob == j.id && !ok) {
+      p->videoState = VideoState::Failed;
       p->videoError = error;
     }
   }
   doneCv_.notify_all();
-  log("job " + j.id + " (" + j.kind + ") " + j.state + (ok ? "" : ": " + error) + " after " +
-      std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(j.ended - j.started).count()) + " ms");
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(j.ended - j.started).count();
+  log("job " + j.id + " (" + std::string(jobKindName(j.kind)) + ") " + std::string(jobStateName(j.state)) +
+      (ok ? "" : ": " + error) + " after " + std::to_string(ms) + " ms");
 }
 
 json Studio::jobJson(const Job& j) const {
-  json out = {{"id", j.id}, {"project", j.project}, {"kind", j.kind}, {"state", j.state}};
+  json out = {{"id", j.id},
+              {"project", j.project},
+              {"kind", std::string(jobKindName(j.kind))},
+              {"state", std::string(jobStateName(j.state))}};
   int position = 0;
-  if (j.state == "queued")
+  if (j.state == JobState::Queued)
     for (const auto& q : queue_) {
       if (q.get() == &j) break;
       ++position;
@@ -752,7 +758,7 @@ json Studio::jobJson(const Job& j) const {
   out["queuePosition"] = position;
   long long elapsed = 0;
   if (j.hasStarted) {
-    auto end = (j.state == "running") ? Clock::now() : j.ended;
+    auto end = (j.state == JobState::Running) ? Clock::now() : j.ended;
     elapsed = std::chrono::duration_cast<std::chrono::milliseconds>(end - j.started).count();
   }
   out["elapsedMs"] = elapsed;
@@ -793,7 +799,8 @@ void Studio::workerLoop() {
       runJob(job);
     } catch (const std::exception& e) {
       std::lock_guard lk(m_);
-      if (job->state == "queued" || job->state == "running") finishJob(*job, job->proj.get(), false, e.what());
+      if (job->state == JobState::Queued || job->state == JobState::Running)
+        finishJob(*job, job->proj.get(), false, e.what());
     }
   }
 }
@@ -813,18 +820,18 @@ void Studio::runJob(const std::shared_ptr<Job>& job) {
   const fs::path progress = job->dir / "progress.txt";
   {
     std::lock_guard lk(m_);
-    if (job->state != "queued") return;
+    if (job->state != JobState::Queued) return;
     Project& p = *job->proj;
-    job->state = "running";
+    job->state = JobState::Running;
     job->hasStarted = true;
     job->started = Clock::now();
     job->gens = p.gens;
     job->hadSketchSkeleton = !p.sketchSkeleton.is_null();
-    if (job->kind == "frames" && p.videoJob == job->id) p.videoState = "running";
+    if (job->kind == JobKind::Frames && p.videoJob == job->id) p.videoState = VideoState::Running;
     try {
       fs::create_directories(in);
       fs::create_directories(out);
-      argv = {opt_.executable, "--progress-file", progress.string(), job->kind};
+      argv = {opt_.executable, "--progress-file", progress.string(), std::string(jobKindName(job->kind))};
       const std::string video = (in / ("video." + p.videoType)).string();
       job->scrub = {{video, "video"},
                     {(in / "sketch.png").string(), "sketch"},
@@ -838,17 +845,17 @@ void Studio::runJob(const std::shared_ptr<Job>& job) {
                     {p.dir.string() + "/", ""},
                     {opt_.workdir.string() + "/", ""},
                     {opt_.executable, "sketchanim"}};
-      if (job->kind == "frames") {
+      if (job->kind == JobKind::Frames) {
         if (p.videoType.empty() || p.videoJob != job->id) throw std::runtime_error("a newer video was uploaded");
         linkOrCopy(p.videoPath(), video);
         argv.insert(argv.end(), {"--video", video, "--out", (job->dir / "frames").string(), "--max-frames",
                                  std::to_string(opt_.maxFrames)});
       } else {
-        if (!p.hasSketch || p.videoState != "ready" || p.skeleton.is_null())
+        if (!p.hasSketch || p.videoState != VideoState::Ready || p.skeleton.is_null())
           throw std::runtime_error("the project changed before the job started (sketch, video or skeleton missing)");
         linkOrCopy(p.dir / "sketch.png", in / "sketch.png");
         linkOrCopy(p.dir / "skeleton.json", in / "skeleton.json");
-        if (job->kind == "map") {
+        if (job->kind == JobKind::Map) {
           linkOrCopy(p.dir / "frames" / frameName(p.restFrame), in / "frame.jpg");
           argv.insert(argv.end(), {"--sketch", (in / "sketch.png").string(), "--frame", (in / "frame.jpg").string(),
                                    "--skeleton", (in / "skeleton.json").string(), "--out",
@@ -885,7 +892,7 @@ void Studio::runJob(const std::shared_ptr<Job>& job) {
       return;
     }
   }
-  log("job " + job->id + " (" + job->kind + ") started");
+  log("job " + job->id + " (" + std::string(jobKindName(job->kind)) + ") started");
 
   ChildSpec spec;
   spec.argv = argv;
@@ -971,10 +978,10 @@ void Studio::runJob(const std::shared_ptr<Job>& job) {
   std::vector<std::string> resultList;
   if (ok) {
     try {
-      if (job->kind == "frames") {
+      if (job->kind == JobKind::Frames) {
         frameInfo = json::parse(readTextFile((job->dir / "frames" / "info.json").string(), 1u << 20));
         if (!fileExists(job->dir / "frames" / frameName(0))) throw std::runtime_error("the frames job wrote no frames");
-      } else if (job->kind == "map") {
+      } else if (job->kind == JobKind::Map) {
         mapped = skeletonJsonOf(readSkeleton((out / "sketch_skeleton.json").string()));
       } else {
         const fs::path res = out / "results", preview = out / "preview";
@@ -1005,13 +1012,13 @@ void Studio::runJob(const std::shared_ptr<Job>& job) {
     const bool alive = found != projects_.end() && found->second == job->proj;
     const Gens& g = job->gens;
     bool fresh = alive && g.video == p.gens.video;
-    if (job->kind != "frames") fresh = fresh && g.sketch == p.gens.sketch && g.skeleton == p.gens.skeleton;
-    if (job->kind == "map") fresh = fresh && g.sketchSkeleton == p.gens.sketchSkeleton;
+    if (job->kind != JobKind::Frames) fresh = fresh && g.sketch == p.gens.sketch && g.skeleton == p.gens.skeleton;
+    if (job->kind == JobKind::Map) fresh = fresh && g.sketchSkeleton == p.gens.sketchSkeleton;
     if (ok && !fresh) {
       job->warnings.push_back("the project changed while the job ran; its results were not kept");
     } else if (ok) {
       try {
-        if (job->kind == "frames") {
+        if (job->kind == JobKind::Frames) {
           trash(p.dir / "frames");
           fs::rename(job->dir / "frames", p.dir / "frames");
           p.videoW = frameInfo.value("width", 0);
@@ -1020,8 +1027,8 @@ void Studio::runJob(const std::shared_ptr<Job>& job) {
           p.videoTotalFrames = frameInfo.value("frames", 0);
           p.videoFrames = frameInfo.value("written", p.videoTotalFrames);
           p.videoWarning = scrubbed(frameInfo.value("warning", std::string()), job->scrub);
-          p.videoState = "ready";
-        } else if (job->kind == "map") {
+          p.videoState = VideoState::Ready;
+        } else if (job->kind == JobKind::Map) {
           writeSkeleton((p.dir / "sketch_skeleton.json").string(), parseSkeletonJson(mapped.dump(), "mapped"));
           p.sketchSkeleton = mapped;
           ++p.gens.sketchSkeleton;
@@ -1043,7 +1050,7 @@ void Studio::runJob(const std::shared_ptr<Job>& job) {
         error = "cannot store the job's results: " + scrubbed(e.what(), job->scrub);
       }
     }
-    if (job->kind == "frames" && !ok && p.videoJob == job->id) p.videoState = "failed";
+    if (job->kind == JobKind::Frames && !ok && p.videoJob == job->id) p.videoState = VideoState::Failed;
     finishJob(*job, &p, ok, error);
     // The inputs were hard links (the video may be large); outputs were moved or are stale.
     trash(in);
@@ -1099,7 +1106,7 @@ std::string Studio::sketchFile(const std::string& id) {
 std::string Studio::frameFile(const std::string& id, long n) {
   std::lock_guard lk(m_);
   auto p = findProject(id);
-  if (p->videoState != "ready") throw ApiError(404, "the project has no decoded video yet");
+  if (p->videoState != VideoState::Ready) throw ApiError(404, "the project has no decoded video yet");
   if (n < 0 || n >= p->videoFrames)
     throw ApiError(404, "no frame " + std::to_string(n) + " (the video has " + std::to_string(p->videoFrames) +
                             " frames, numbered from 0)");

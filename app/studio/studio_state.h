@@ -21,6 +21,8 @@
 #include <thread>
 #include <vector>
 
+#include "studio/studio_enums.h"
+
 namespace sketchanim::app::studio {
 
 /// An API failure: HTTP status and a one-line message.
@@ -101,7 +103,7 @@ class Studio {
   };
 
   std::shared_ptr<Project> findProject(const std::string& id);  // locked; throws 404
-  std::shared_ptr<Job> enqueue(Project& p, const std::string& kind, json options);  // locked
+  std::shared_ptr<Job> enqueue(Project& p, JobKind kind, json options);  // locked
   void cancelLocked(Job& j, const std::string& reason);
   void forgetOldJobs(Project& p);
   void clearResults(Project& p);
