@@ -29,6 +29,7 @@ namespace sketchanim::app::studio {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using json = nlohmann::json;
+using Scrub = std::vector<std::pair<std::string, std::string>>;  // path text -> what to show instead
 
 std::string randomId() {
   unsigned char b[16] = {};
@@ -81,7 +82,10 @@ struct Studio::Job {
   pid_t pid = 0;
   Gens gens;
   bool hadSketchSkeleton = false;
-  std::vector<std::pair<std::string, std::string>> scrub;  // path text -> what to show instead
+  Scrub scrub;
+  fs::path inDir() const { return dir / "in"; }    // links to the project's files the job reads
+  fs::path outDir() const { return dir / "out"; }  // what the child writes (frames: dir/frames)
+  fs::path videoInput(const Project& p) const { return inDir() / ("video." + p.videoType); }
 };
 
 namespace {
@@ -115,6 +119,20 @@ std::string oneLine(std::string s) {
   for (char& c : s)
     if (c == '\n' || c == '\r') c = ' ';
   return s;
+}
+
+/// The line with the paths of `scrub` replaced, on one line.
+std::string scrubbed(std::string line, const Scrub& scrub) {
+  for (const auto& [from, to] : scrub) replaceAll(line, from, to);
+  return oneLine(line);
+}
+
+/// The names of Studio::resultNames() present in `dir`, in that order.
+std::vector<std::string> resultsIn(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& name : Studio::resultNames())
+    if (fileExists(dir / name)) names.push_back(name);
+  return names;
 }
 
 /// The last `maxBytes` of a file (stderr of a job may be long).
@@ -382,10 +400,7 @@ json Studio::projectJson(const Project& p) const {
   j["skeleton"] = p.skeleton;
   j["sketchSkeleton"] = p.sketchSkeleton;
   j["jobs"] = p.jobs;
-  json results = json::array();
-  for (const auto& name : resultNames())
-    if (fileExists(p.dir / "results" / name)) results.push_back(name);
-  j["results"] = results;
+  j["results"] = resultsIn(p.dir / "results");
   return j;
 }
 
@@ -807,97 +822,250 @@ void Studio::workerLoop() {
 
 namespace {
 
-std::string scrubbed(std::string line, const std::vector<std::pair<std::string, std::string>>& scrub) {
-  for (const auto& [from, to] : scrub) replaceAll(line, from, to);
-  return oneLine(line);
+/// The job's stderr, read back: its warnings, its last "error: " line and its
+/// last line that is not blank (unscrubbed, for a failure without an error line).
+struct StderrSummary {
+  std::vector<std::string> warnings;
+  std::string error, lastLine;
+};
+
+StderrSummary readStderr(const fs::path& file, const Scrub& scrub) {
+  StderrSummary s;
+  for (const auto& l : lines(readTail(file, 64u << 10))) {
+    if (l.rfind("warning: ", 0) == 0 && s.warnings.size() < 20) s.warnings.push_back(scrubbed(l.substr(9), scrub));
+    if (l.rfind("error: ", 0) == 0) s.error = scrubbed(l.substr(7), scrub);
+    if (l.find_first_not_of(" \t") != std::string::npos) s.lastLine = l;
+  }
+  return s;
+}
+
+/// The texts of a job's paths in its messages, each with what to show instead
+/// (replaced in this order, so paths come before the folders that hold them).
+Scrub pathsToHide(const fs::path& jobDir, const fs::path& projectDir, const StudioOptions& opt,
+                  const fs::path& video, int restFrame) {
+  const fs::path in = jobDir / "in", out = jobDir / "out";
+  return {{video.string(), "video"},
+          {(in / "sketch.png").string(), "sketch"},
+          {(in / "sketch_skeleton.json").string(), "sketch skeleton"},
+          {(in / "skeleton.json").string(), "skeleton"},
+          {(in / "frame.jpg").string(), "frame " + std::to_string(restFrame) + " of the video"},
+          {(out / "results").string() + "/", ""},
+          {(out / "preview").string(), "preview"},
+          {out.string() + "/", ""},
+          {jobDir.string() + "/", ""},
+          {projectDir.string() + "/", ""},
+          {opt.workdir.string() + "/", ""},
+          {opt.executable, "sketchanim"}};
+}
+
+std::vector<std::string> framesArguments(const fs::path& video, const fs::path& framesDir, int maxFrames) {
+  return {"--video", video.string(), "--out", framesDir.string(), "--max-frames", std::to_string(maxFrames)};
+}
+
+std::vector<std::string> mapArguments(const fs::path& in, const fs::path& out) {
+  return {"--sketch",   (in / "sketch.png").string(),    "--frame", (in / "frame.jpg").string(),
+          "--skeleton", (in / "skeleton.json").string(), "--out",   (out / "sketch_skeleton.json").string()};
+}
+
+/// The animate options of the API (startAnimate checked them) as the CLI's.
+std::vector<std::string> animateOptionArguments(const json& o) {
+  std::vector<std::string> args{"--tracker", o.value("tracker", std::string("best"))};
+  if (o.value("size", 0LL) > 0) args.insert(args.end(), {"--size", std::to_string(o.value("size", 0LL))});
+  if (o.value("fps", 0.0) > 0) {
+    std::ostringstream f;
+    f.precision(10);
+    f << o.value("fps", 0.0);
+    args.insert(args.end(), {"--fps", f.str()});
+  }
+  if (o.contains("background")) args.insert(args.end(), {"--background", o["background"].get<std::string>()});
+  args.insert(args.end(), {"--scale-bones", o.value("scaleBones", true) ? "on" : "off"});
+  return args;
+}
+
+std::vector<std::string> animateArguments(const fs::path& in, const fs::path& out, const fs::path& video,
+                                          int restFrame, bool withSketchSkeleton, const json& options) {
+  const fs::path res = out / "results";
+  std::vector<std::string> args{"--sketch",   (in / "sketch.png").string(),    "--video", video.string(),
+                                "--skeleton", (in / "skeleton.json").string(), "--start", std::to_string(restFrame)};
+  for (const char* name : {"animation.mp4", "animation.gif", "animation.webm"})
+    args.insert(args.end(), {"--out", (res / name).string()});
+  args.insert(args.end(), {"--out", (out / "png").string()});
+  if (withSketchSkeleton) args.insert(args.end(), {"--sketch-skeleton", (in / "sketch_skeleton.json").string()});
+  const std::vector<std::string> optionArgs = animateOptionArguments(options);
+  args.insert(args.end(), optionArgs.begin(), optionArgs.end());
+  args.insert(args.end(), {"--report", (res / "report.json").string(), "--preview", (out / "preview").string()});
+  return args;
+}
+
+/// The frames job's info.json; throws when it wrote no frames.
+json readFrameInfo(const fs::path& framesDir) {
+  json info = json::parse(readTextFile((framesDir / "info.json").string(), 1u << 20));
+  if (!fileExists(framesDir / frameName(0))) throw std::runtime_error("the frames job wrote no frames");
+  return info;
+}
+
+/// The files of `animate --preview` the API serves as results, moved beside the others.
+void movePreviewFilesToResults(const fs::path& preview, const fs::path& res) {
+  for (const char* name :
+       {"preview.json", "texture.png", "tracks.json", "sketch_skeleton.json", "video_skeleton.json"}) {
+    std::error_code ec;
+    if (fileExists(preview / name)) fs::rename(preview / name, res / name, ec);
+  }
+}
+
+/// The PNG frames of `png` in one uncompressed zip, in name order (none: no zip).
+void zipPngFrames(const fs::path& png, const fs::path& zip) {
+  std::vector<ZipEntry> entries;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(png, ec))
+    if (e.path().extension() == ".png") entries.push_back({e.path().filename().string(), e.path().string()});
+  std::sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  if (!entries.empty()) writeStoredZip(zip.string(), entries);
+}
+
+/// The animate job's results gathered in out/results; their names.
+std::vector<std::string> gatherAnimateResults(const fs::path& out) {
+  const fs::path res = out / "results";
+  movePreviewFilesToResults(out / "preview", res);
+  zipPngFrames(out / "png", res / "frames.zip");
+  return resultsIn(res);
 }
 
 }  // namespace
 
+/// How the child ended.
+struct ChildExit {
+  int status = 0;         ///< of waitpid
+  bool timedOut = false;  ///< killed for running past --job-timeout
+};
+
+/// The job's outcome so far: ok, or why it failed.
+struct JobOutcome {
+  bool ok = false;
+  std::string error;
+};
+
+/// What a successful job left, read back per kind.
+struct JobOutput {
+  json frameInfo;                    ///< frames: info.json
+  json mapped;                       ///< map: the sketch skeleton
+  std::vector<std::string> results;  ///< animate: the result names present
+};
+
+namespace {
+
+/// The outcome of a child that was not cancelled, from its exit and stderr.
+JobOutcome outcomeOfExit(const ChildExit& exit, const StderrSummary& err, int timeoutSeconds, const Scrub& scrub) {
+  if (exit.timedOut)
+    return {false, "the job ran longer than " + std::to_string(timeoutSeconds) + " s (--job-timeout) and was stopped"};
+  const int status = exit.status;
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    if (sig == SIGXCPU) return {false, "the job used more CPU time than its limit (--job-timeout) and was stopped"};
+    return {false, "the job crashed (signal " + std::to_string(sig) + ")"};
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return {true, ""};
+  if (!err.error.empty()) return {false, err.error};
+  // No "error: " line: e.g. the loader could not map a library under --job-memory-mb.
+  std::string error =
+      "the job failed (exit code " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")";
+  if (!err.lastLine.empty()) error += ": " + scrubbed(err.lastLine.substr(0, 300), scrub);
+  return {false, error};
+}
+
+}  // namespace
+
+// Claims the job, lays out its inputs and command line, runs the child under
+// its limits, judges how it ended, reads its results back and publishes them
+// to the project if the project has not changed meanwhile.
 void Studio::runJob(const std::shared_ptr<Job>& job) {
+  Job& j = *job;
   std::vector<std::string> argv;
-  const fs::path in = job->dir / "in", out = job->dir / "out";
-  const fs::path progress = job->dir / "progress.txt";
   {
     std::lock_guard lk(m_);
-    if (job->state != JobState::Queued) return;
-    Project& p = *job->proj;
-    job->state = JobState::Running;
-    job->hasStarted = true;
-    job->started = Clock::now();
-    job->gens = p.gens;
-    job->hadSketchSkeleton = !p.sketchSkeleton.is_null();
-    if (job->kind == JobKind::Frames && p.videoJob == job->id) p.videoState = VideoState::Running;
+    if (!claimJob(j)) return;
     try {
-      fs::create_directories(in);
-      fs::create_directories(out);
-      argv = {opt_.executable, "--progress-file", progress.string(), std::string(jobKindName(job->kind))};
-      const std::string video = (in / ("video." + p.videoType)).string();
-      job->scrub = {{video, "video"},
-                    {(in / "sketch.png").string(), "sketch"},
-                    {(in / "sketch_skeleton.json").string(), "sketch skeleton"},
-                    {(in / "skeleton.json").string(), "skeleton"},
-                    {(in / "frame.jpg").string(), "frame " + std::to_string(p.restFrame) + " of the video"},
-                    {(out / "results").string() + "/", ""},
-                    {(out / "preview").string(), "preview"},
-                    {out.string() + "/", ""},
-                    {job->dir.string() + "/", ""},
-                    {p.dir.string() + "/", ""},
-                    {opt_.workdir.string() + "/", ""},
-                    {opt_.executable, "sketchanim"}};
-      if (job->kind == JobKind::Frames) {
-        if (p.videoType.empty() || p.videoJob != job->id) throw std::runtime_error("a newer video was uploaded");
-        linkOrCopy(p.videoPath(), video);
-        argv.insert(argv.end(), {"--video", video, "--out", (job->dir / "frames").string(), "--max-frames",
-                                 std::to_string(opt_.maxFrames)});
-      } else {
-        if (!p.hasSketch || p.videoState != VideoState::Ready || p.skeleton.is_null())
-          throw std::runtime_error("the project changed before the job started (sketch, video or skeleton missing)");
-        linkOrCopy(p.dir / "sketch.png", in / "sketch.png");
-        linkOrCopy(p.dir / "skeleton.json", in / "skeleton.json");
-        if (job->kind == JobKind::Map) {
-          linkOrCopy(p.dir / "frames" / frameName(p.restFrame), in / "frame.jpg");
-          argv.insert(argv.end(), {"--sketch", (in / "sketch.png").string(), "--frame", (in / "frame.jpg").string(),
-                                   "--skeleton", (in / "skeleton.json").string(), "--out",
-                                   (out / "sketch_skeleton.json").string()});
-        } else {
-          linkOrCopy(p.videoPath(), video);
-          const fs::path res = out / "results";
-          fs::create_directories(res);
-          argv.insert(argv.end(), {"--sketch", (in / "sketch.png").string(), "--video", video, "--skeleton",
-                                   (in / "skeleton.json").string(), "--start", std::to_string(p.restFrame)});
-          for (const char* name : {"animation.mp4", "animation.gif", "animation.webm"})
-            argv.insert(argv.end(), {"--out", (res / name).string()});
-          argv.insert(argv.end(), {"--out", (out / "png").string()});
-          if (job->hadSketchSkeleton) {
-            linkOrCopy(p.dir / "sketch_skeleton.json", in / "sketch_skeleton.json");
-            argv.insert(argv.end(), {"--sketch-skeleton", (in / "sketch_skeleton.json").string()});
-          }
-          const json& o = job->options;
-          argv.insert(argv.end(), {"--tracker", o.value("tracker", std::string("best"))});
-          if (o.value("size", 0LL) > 0) argv.insert(argv.end(), {"--size", std::to_string(o.value("size", 0LL))});
-          if (o.value("fps", 0.0) > 0) {
-            std::ostringstream f;
-            f.precision(10);
-            f << o.value("fps", 0.0);
-            argv.insert(argv.end(), {"--fps", f.str()});
-          }
-          if (o.contains("background")) argv.insert(argv.end(), {"--background", o["background"].get<std::string>()});
-          argv.insert(argv.end(), {"--scale-bones", o.value("scaleBones", true) ? "on" : "off"});
-          argv.insert(argv.end(), {"--report", (res / "report.json").string(), "--preview", (out / "preview").string()});
-        }
-      }
+      prepareInputs(j, *j.proj);
+      argv = commandLine(j, *j.proj);
     } catch (const std::exception& e) {
-      finishJob(*job, &p, false, scrubbed(e.what(), job->scrub));
+      finishJob(j, j.proj.get(), false, scrubbed(e.what(), j.scrub));
       return;
     }
   }
-  log("job " + job->id + " (" + std::string(jobKindName(job->kind)) + ") started");
+  log("job " + j.id + " (" + std::string(jobKindName(j.kind)) + ") started");
+  const pid_t pid = startChild(j, argv);
+  if (pid < 0) return;  // the child could not start; the job failed
+  JobOutcome outcome = judgeExit(j, waitForChild(j, pid));
+  const JobOutput output = readResults(j, outcome);  // our own files only, no lock needed
+  {
+    std::lock_guard lk(m_);
+    publishResults(j, *j.proj, output, outcome);
+    finishJob(j, j.proj.get(), outcome.ok, outcome.error);
+    trashJobFiles(j);
+  }
+  emptyTrash();
+}
 
+bool Studio::claimJob(Job& j) {
+  if (j.state != JobState::Queued) return false;
+  Project& p = *j.proj;
+  j.state = JobState::Running;
+  j.hasStarted = true;
+  j.started = Clock::now();
+  j.gens = p.gens;
+  j.hadSketchSkeleton = !p.sketchSkeleton.is_null();
+  if (j.kind == JobKind::Frames && p.videoJob == j.id) p.videoState = VideoState::Running;
+  return true;
+}
+
+// Links the project's files the job reads into its "in" folder (they may have
+// changed since the job was queued: then it fails) and makes its output folders.
+void Studio::prepareInputs(Job& j, const Project& p) {
+  fs::create_directories(j.inDir());
+  fs::create_directories(j.outDir());
+  j.scrub = pathsToHide(j.dir, p.dir, opt_, j.videoInput(p), p.restFrame);
+  if (j.kind == JobKind::Frames) {
+    if (p.videoType.empty() || p.videoJob != j.id) throw std::runtime_error("a newer video was uploaded");
+    linkOrCopy(p.videoPath(), j.videoInput(p));
+    return;
+  }
+  if (!p.hasSketch || p.videoState != VideoState::Ready || p.skeleton.is_null())
+    throw std::runtime_error("the project changed before the job started (sketch, video or skeleton missing)");
+  linkOrCopy(p.dir / "sketch.png", j.inDir() / "sketch.png");
+  linkOrCopy(p.dir / "skeleton.json", j.inDir() / "skeleton.json");
+  if (j.kind == JobKind::Map) {
+    linkOrCopy(p.dir / "frames" / frameName(p.restFrame), j.inDir() / "frame.jpg");
+    return;
+  }
+  linkOrCopy(p.videoPath(), j.videoInput(p));
+  fs::create_directories(j.outDir() / "results");
+  if (j.hadSketchSkeleton) linkOrCopy(p.dir / "sketch_skeleton.json", j.inDir() / "sketch_skeleton.json");
+}
+
+// Our own binary with the job kind as its subcommand, on the job's files.
+std::vector<std::string> Studio::commandLine(const Job& j, const Project& p) const {
+  std::vector<std::string> argv{opt_.executable, "--progress-file", (j.dir / "progress.txt").string(),
+                                std::string(jobKindName(j.kind))};
+  std::vector<std::string> args;
+  switch (j.kind) {
+    case JobKind::Frames: args = framesArguments(j.videoInput(p), j.dir / "frames", opt_.maxFrames); break;
+    case JobKind::Map: args = mapArguments(j.inDir(), j.outDir()); break;
+    case JobKind::Animate:
+      args = animateArguments(j.inDir(), j.outDir(), j.videoInput(p), p.restFrame, j.hadSketchSkeleton, j.options);
+      break;
+  }
+  argv.insert(argv.end(), args.begin(), args.end());
+  return argv;
+}
+
+// Spawns the child under the job's memory and CPU limits; kills it at once
+// when the job was cancelled meanwhile. -1 when it could not start (the job
+// is then finished as failed).
+pid_t Studio::startChild(Job& j, const std::vector<std::string>& argv) {
   ChildSpec spec;
   spec.argv = argv;
-  spec.stdoutPath = (job->dir / "stdout.txt").string();
-  spec.stderrPath = (job->dir / "stderr.txt").string();
+  spec.stdoutPath = (j.dir / "stdout.txt").string();
+  spec.stderrPath = (j.dir / "stderr.txt").string();
   spec.memoryMb = opt_.jobMemoryMb;
   spec.cpuSeconds = opt_.jobTimeoutSeconds > 0 ? opt_.jobTimeoutSeconds + 10 : 0;
   pid_t pid = -1;
@@ -905,159 +1073,150 @@ void Studio::runJob(const std::shared_ptr<Job>& job) {
     pid = spawnChild(spec);
   } catch (const std::exception& e) {
     std::lock_guard lk(m_);
-    finishJob(*job, job->proj.get(), false, e.what());
-    return;
+    finishJob(j, j.proj.get(), false, e.what());
+    return -1;
   }
-  {
-    std::lock_guard lk(m_);
-    job->pid = pid;
-    if (job->cancelRequested || stopping_) killChildGroup(pid);
-  }
+  std::lock_guard lk(m_);
+  j.pid = pid;
+  if (j.cancelRequested || stopping_) killChildGroup(pid);
+  return pid;
+}
 
-  // Wait for the exit without reaping (WNOWAIT), so that the process group
-  // id stays ours while we kill what the job left behind (e.g. an ffmpeg).
-  bool timedOut = false;
+// Waits for the child's exit, killing it past the wall-time limit, then kills
+// what it left in its process group and reaps it.
+ChildExit Studio::waitForChild(const Job& j, pid_t pid) {
+  // Wait without reaping (WNOWAIT), so that the process group id stays ours
+  // while we kill what the job left behind (e.g. an ffmpeg).
+  ChildExit exit;
   for (;;) {
     siginfo_t info{};
     int r = ::waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT);
     if (r == 0 && info.si_pid == pid) break;
     if (r != 0 && errno != EINTR) break;
     std::unique_lock lk(m_);
-    if (!timedOut && opt_.jobTimeoutSeconds > 0 &&
-        Clock::now() - job->started > std::chrono::seconds(opt_.jobTimeoutSeconds)) {
-      timedOut = true;
+    if (!exit.timedOut && opt_.jobTimeoutSeconds > 0 &&
+        Clock::now() - j.started > std::chrono::seconds(opt_.jobTimeoutSeconds)) {
+      exit.timedOut = true;
       killChildGroup(pid);
     }
     doneCv_.wait_for(lk, std::chrono::milliseconds(40));
   }
   ::kill(-pid, SIGKILL);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  while (::waitpid(pid, &exit.status, 0) < 0 && errno == EINTR) {
   }
+  return exit;
+}
 
-  std::string error;
-  bool ok = false;
-  std::vector<std::string> warnings;
-  const std::string err = readTail(job->dir / "stderr.txt", 64u << 10);
-  std::string lastLine;
-  for (const auto& l : lines(err)) {
-    if (l.rfind("warning: ", 0) == 0 && warnings.size() < 20) warnings.push_back(scrubbed(l.substr(9), job->scrub));
-    if (l.rfind("error: ", 0) == 0) error = scrubbed(l.substr(7), job->scrub);
-    if (l.find_first_not_of(" \t") != std::string::npos) lastLine = l;
-  }
-  bool cancelled = false;
-  std::string cancelReason;
+// The job's outcome: cancelled (its reason), else from the child's exit and
+// stderr. Keeps the child's warnings on the job.
+JobOutcome Studio::judgeExit(Job& j, const ChildExit& exit) {
+  const StderrSummary err = readStderr(j.dir / "stderr.txt", j.scrub);
+  std::optional<std::string> cancelReason;
   {
     std::lock_guard lk(m_);
-    job->pid = 0;
-    cancelled = job->cancelRequested || stopping_;
-    cancelReason = job->cancelRequested ? job->cancelReason : "the server is stopping";
-    job->warnings = warnings;
+    j.pid = 0;
+    if (j.cancelRequested || stopping_) cancelReason = j.cancelRequested ? j.cancelReason : "the server is stopping";
+    j.warnings = err.warnings;
   }
-  if (cancelled) {
-    error = cancelReason;
-  } else if (timedOut) {
-    error = "the job ran longer than " + std::to_string(opt_.jobTimeoutSeconds) +
-            " s (--job-timeout) and was stopped";
-  } else if (WIFSIGNALED(status)) {
-    int sig = WTERMSIG(status);
-    if (sig == SIGXCPU)
-      error = "the job used more CPU time than its limit (--job-timeout) and was stopped";
-    else
-      error = "the job crashed (signal " + std::to_string(sig) + ")";
-  } else if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
-    ok = true;
-  } else if (error.empty()) {
-    // No "error: " line: e.g. the loader could not map a library under --job-memory-mb.
-    error = "the job failed (exit code " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")";
-    if (!lastLine.empty()) error += ": " + scrubbed(lastLine.substr(0, 300), job->scrub);
-  }
+  if (cancelReason) return {false, *cancelReason};
+  return outcomeOfExit(exit, err, opt_.jobTimeoutSeconds, j.scrub);
+}
 
-  // Read the results back (our own files only, no lock needed).
-  json frameInfo, mapped;
-  std::vector<std::string> resultList;
-  if (ok) {
-    try {
-      if (job->kind == JobKind::Frames) {
-        frameInfo = json::parse(readTextFile((job->dir / "frames" / "info.json").string(), 1u << 20));
-        if (!fileExists(job->dir / "frames" / frameName(0))) throw std::runtime_error("the frames job wrote no frames");
-      } else if (job->kind == JobKind::Map) {
-        mapped = skeletonJsonOf(readSkeleton((out / "sketch_skeleton.json").string()));
-      } else {
-        const fs::path res = out / "results", preview = out / "preview";
-        for (const char* name : {"preview.json", "texture.png", "tracks.json", "sketch_skeleton.json",
-                                 "video_skeleton.json"}) {
-          std::error_code ec;
-          if (fileExists(preview / name)) fs::rename(preview / name, res / name, ec);
-        }
-        std::vector<ZipEntry> entries;
-        std::error_code ec;
-        for (const auto& e : fs::directory_iterator(out / "png", ec))
-          if (e.path().extension() == ".png") entries.push_back({e.path().filename().string(), e.path().string()});
-        std::sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
-        if (!entries.empty()) writeStoredZip((res / "frames.zip").string(), entries);
-        for (const auto& name : resultNames())
-          if (fileExists(res / name)) resultList.push_back(name);
-      }
-    } catch (const std::exception& e) {
-      ok = false;
-      error = "cannot read the job's results: " + scrubbed(e.what(), job->scrub);
+// Reads what a successful job wrote, per kind; a job whose results cannot be
+// read fails.
+JobOutput Studio::readResults(const Job& j, JobOutcome& outcome) const {
+  JobOutput output;
+  if (!outcome.ok) return output;
+  try {
+    switch (j.kind) {
+      case JobKind::Frames: output.frameInfo = readFrameInfo(j.dir / "frames"); break;
+      case JobKind::Map:
+        output.mapped = skeletonJsonOf(readSkeleton((j.outDir() / "sketch_skeleton.json").string()));
+        break;
+      case JobKind::Animate: output.results = gatherAnimateResults(j.outDir()); break;
     }
+  } catch (const std::exception& e) {
+    outcome = {false, "cannot read the job's results: " + scrubbed(e.what(), j.scrub)};
   }
+  return output;
+}
 
-  {
-    std::lock_guard lk(m_);
-    Project& p = *job->proj;
-    const auto found = projects_.find(p.id);
-    const bool alive = found != projects_.end() && found->second == job->proj;
-    const Gens& g = job->gens;
-    bool fresh = alive && g.video == p.gens.video;
-    if (job->kind != JobKind::Frames) fresh = fresh && g.sketch == p.gens.sketch && g.skeleton == p.gens.skeleton;
-    if (job->kind == JobKind::Map) fresh = fresh && g.sketchSkeleton == p.gens.sketchSkeleton;
-    if (ok && !fresh) {
-      job->warnings.push_back("the project changed while the job ran; its results were not kept");
-    } else if (ok) {
-      try {
-        if (job->kind == JobKind::Frames) {
-          trash(p.dir / "frames");
-          fs::rename(job->dir / "frames", p.dir / "frames");
-          p.videoW = frameInfo.value("width", 0);
-          p.videoH = frameInfo.value("height", 0);
-          p.videoFps = frameInfo.value("fps", 0.0);
-          p.videoTotalFrames = frameInfo.value("frames", 0);
-          p.videoFrames = frameInfo.value("written", p.videoTotalFrames);
-          p.videoWarning = scrubbed(frameInfo.value("warning", std::string()), job->scrub);
-          p.videoState = VideoState::Ready;
-        } else if (job->kind == JobKind::Map) {
-          writeSkeleton((p.dir / "sketch_skeleton.json").string(), parseSkeletonJson(mapped.dump(), "mapped"));
-          p.sketchSkeleton = mapped;
-          ++p.gens.sketchSkeleton;
-          job->result = mapped;
-        } else {
-          trash(p.dir / "results");
-          fs::rename(out / "results", p.dir / "results");
-          if (!job->hadSketchSkeleton && p.sketchSkeleton.is_null() && g.sketchSkeleton == p.gens.sketchSkeleton &&
-              fileExists(p.dir / "results" / "sketch_skeleton.json")) {
-            Skeleton ks = readSkeleton((p.dir / "results" / "sketch_skeleton.json").string());
-            writeSkeleton((p.dir / "sketch_skeleton.json").string(), ks);
-            p.sketchSkeleton = skeletonJsonOf(ks);
-            ++p.gens.sketchSkeleton;
-          }
-          job->result = {{"results", resultList}};
-        }
-      } catch (const std::exception& e) {
-        ok = false;
-        error = "cannot store the job's results: " + scrubbed(e.what(), job->scrub);
-      }
-    }
-    if (job->kind == JobKind::Frames && !ok && p.videoJob == job->id) p.videoState = VideoState::Failed;
-    finishJob(*job, &p, ok, error);
-    // The inputs were hard links (the video may be large); outputs were moved or are stale.
-    trash(in);
-    trash(out);
-    trash(job->dir / "frames");
+// The project still exists and has the inputs the job read: nothing it
+// depends on was replaced while the job ran.
+bool Studio::isFresh(const Job& j, const Project& p) const {
+  const auto found = projects_.find(p.id);
+  if (found == projects_.end() || found->second != j.proj) return false;
+  const Gens& g = j.gens;
+  if (g.video != p.gens.video) return false;
+  const bool sameInputs = g.sketch == p.gens.sketch && g.skeleton == p.gens.skeleton;
+  switch (j.kind) {
+    case JobKind::Frames: return true;
+    case JobKind::Map: return sameInputs && g.sketchSkeleton == p.gens.sketchSkeleton;
+    case JobKind::Animate: return sameInputs;
   }
-  emptyTrash();
+  return false;
+}
+
+// A successful job's results become the project's if it is still fresh; a
+// stale job stays done with a warning; one whose results cannot be stored fails.
+void Studio::publishResults(Job& j, Project& p, const JobOutput& output, JobOutcome& outcome) {
+  if (!outcome.ok) return;
+  if (!isFresh(j, p)) {
+    j.warnings.push_back("the project changed while the job ran; its results were not kept");
+    return;
+  }
+  try {
+    switch (j.kind) {
+      case JobKind::Frames: publishFrames(j, p, output); break;
+      case JobKind::Map: publishMapped(j, p, output); break;
+      case JobKind::Animate: publishAnimation(j, p, output); break;
+    }
+  } catch (const std::exception& e) {
+    outcome = {false, "cannot store the job's results: " + scrubbed(e.what(), j.scrub)};
+  }
+}
+
+void Studio::publishFrames(Job& j, Project& p, const JobOutput& output) {
+  trash(p.dir / "frames");
+  fs::rename(j.dir / "frames", p.dir / "frames");
+  const json& info = output.frameInfo;
+  p.videoW = info.value("width", 0);
+  p.videoH = info.value("height", 0);
+  p.videoFps = info.value("fps", 0.0);
+  p.videoTotalFrames = info.value("frames", 0);
+  p.videoFrames = info.value("written", p.videoTotalFrames);
+  p.videoWarning = scrubbed(info.value("warning", std::string()), j.scrub);
+  p.videoState = VideoState::Ready;
+}
+
+void Studio::publishMapped(Job& j, Project& p, const JobOutput& output) {
+  writeSkeleton((p.dir / "sketch_skeleton.json").string(), parseSkeletonJson(output.mapped.dump(), "mapped"));
+  p.sketchSkeleton = output.mapped;
+  ++p.gens.sketchSkeleton;
+  j.result = output.mapped;
+}
+
+// The results replace the project's; the sketch skeleton animate mapped on
+// its own becomes the project's when the project had none all along.
+void Studio::publishAnimation(Job& j, Project& p, const JobOutput& output) {
+  trash(p.dir / "results");
+  fs::rename(j.outDir() / "results", p.dir / "results");
+  const fs::path mapped = p.dir / "results" / "sketch_skeleton.json";
+  if (!j.hadSketchSkeleton && p.sketchSkeleton.is_null() && j.gens.sketchSkeleton == p.gens.sketchSkeleton &&
+      fileExists(mapped)) {
+    Skeleton ks = readSkeleton(mapped.string());
+    writeSkeleton((p.dir / "sketch_skeleton.json").string(), ks);
+    p.sketchSkeleton = skeletonJsonOf(ks);
+    ++p.gens.sketchSkeleton;
+  }
+  j.result = {{"results", output.results}};
+}
+
+// The inputs were hard links (the video may be large); outputs were moved or are stale.
+void Studio::trashJobFiles(const Job& j) {
+  trash(j.inDir());
+  trash(j.outDir());
+  trash(j.dir / "frames");
 }
 
 // ------------------------------------------------------------ the janitor --

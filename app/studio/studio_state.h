@@ -6,6 +6,8 @@
 // docs/studio-api.md. No client string ever becomes a path: ids are looked
 // up in maps, result names checked against a fixed list.
 #pragma once
+#include <sys/types.h>
+
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -50,6 +52,11 @@ struct StudioOptions {
   /// which wants the decoders in-process.
   bool decodeInChild = true;
 };
+
+// What runJob's phases hand on (defined in studio_state.cpp).
+struct ChildExit;
+struct JobOutcome;
+struct JobOutput;
 
 /// 32 lower-case hex digits from /dev/urandom (128 bits).
 std::string randomId();
@@ -113,6 +120,20 @@ class Studio {
   void workerLoop();
   void janitorLoop();
   void runJob(const std::shared_ptr<Job>& job);
+  // The phases of runJob, in order; those marked "locked" need m_ held.
+  bool claimJob(Job& j);                                                       // locked
+  void prepareInputs(Job& j, const Project& p);                                // locked
+  std::vector<std::string> commandLine(const Job& j, const Project& p) const;  // locked
+  pid_t startChild(Job& j, const std::vector<std::string>& argv);
+  ChildExit waitForChild(const Job& j, pid_t pid);
+  JobOutcome judgeExit(Job& j, const ChildExit& exit);
+  JobOutput readResults(const Job& j, JobOutcome& outcome) const;
+  void publishResults(Job& j, Project& p, const JobOutput& output, JobOutcome& outcome);  // locked
+  bool isFresh(const Job& j, const Project& p) const;                                     // locked
+  void publishFrames(Job& j, Project& p, const JobOutput& output);                        // locked
+  void publishMapped(Job& j, Project& p, const JobOutput& output);                        // locked
+  void publishAnimation(Job& j, Project& p, const JobOutput& output);                     // locked
+  void trashJobFiles(const Job& j);                                                       // locked
   void finishJob(Job& j, Project* p, bool ok, const std::string& error);
   void log(const std::string& line) const;
   void trash(const std::filesystem::path& path);  // locked: moves aside for removal
