@@ -197,18 +197,47 @@ httplib::Server::HandlerWithContentReader guardedReader(F f) {
   };
 }
 
-}  // namespace
-
-bool isLoopbackHost(const std::string& host) {
-  std::string h = lower(host);
-  return h == "localhost" || h == "::1" || h == "[::1]" || h.rfind("127.", 0) == 0;
+/// PUT .../video: streams the body to a file in the project (at most the
+/// video limit), judges its type by its first bytes and hands it to the studio.
+void receiveVideo(Studio& studio, const Request& req, Response& res, const ContentReader& r) {
+  const std::string id = req.matches[1];
+  const std::string path = studio.videoUploadPath(id);
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  std::string head;
+  std::size_t total = 0;
+  bool tooLarge = false, writeFailed = f == nullptr;
+  const std::size_t limit = studio.options().maxVideoBytes;
+  r([&](const char* data, std::size_t n) {
+    if (head.size() < 64) head.append(data, std::min<std::size_t>(n, 64 - head.size()));
+    total += n;
+    if (total > limit) tooLarge = true;
+    if (!tooLarge && !writeFailed && std::fwrite(data, 1, n, f) != n) writeFailed = true;
+    return true;
+  });
+  if (f && std::fclose(f) != 0) writeFailed = true;
+  auto drop = [&] { std::remove(path.c_str()); };
+  if (tooLarge) {
+    drop();
+    throw ApiError(413, videoTooLarge(studio));
+  }
+  const std::string type = sniffVideo(head);
+  if (type.empty()) {
+    drop();
+    throw ApiError(415, "video: not a video we accept (MP4/MOV, WebM/MKV, AVI or animated GIF), judged by "
+                        "its content");
+  }
+  if (writeFailed) {
+    drop();
+    studio.project(id);  // 404 when the project went away meanwhile
+    throw ApiError(500, "cannot store the video (disk full?)");
+  }
+  sendJson(res, 202, studio.putVideo(id, path, type));
 }
 
-void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
+/// JSON answers for httplib's own errors (413 with the limit that applies, 404
+/// naming the path) and for exceptions out of a handler (500).
+void installErrorHandlers(httplib::Server& svr, Studio& studio) {
   Studio* s = &studio;
-  const auto& so = studio.options();
-  svr.set_payload_max_length(std::max({so.maxImageBytes, so.maxVideoBytes, o.maxJsonBytes}) + 1);
-
   svr.set_error_handler(httplib::Server::HandlerWithResponse([s](const Request& req, Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     std::string message = defaultMessage(res.status);
@@ -230,7 +259,11 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
     }
     sendError(res, 500, what);
   });
-  // Refuse an upload that says it is too large before its body is sent.
+}
+
+/// Refuses an upload that says it is too large before its body is sent.
+void installEarlySizeCheck(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
+  Studio* s = &studio;
   svr.set_expect_100_continue_handler([s, o](const Request& req, Response& res) {
     std::size_t length = 0;
     try {
@@ -252,33 +285,39 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
     }
     return 100;
   });
-  if (o.loopbackOnly) {
-    svr.set_pre_routing_handler([](const Request& req, Response& res) {
-      const std::string host = hostPart(req.get_header_value("Host"));
-      const bool hostOk = host == "localhost" || host == "127.0.0.1" || host == "[::1]";
-      bool originOk = true;
-      if (req.has_header("Origin")) {
-        const std::string origin = req.get_header_value("Origin");
-        const std::string oh = hostPart(origin);
-        originOk = oh == "localhost" || oh == "127.0.0.1" || oh == "[::1]";
-      }
-      if (hostOk && originOk) return httplib::Server::HandlerResponse::Unhandled;
-      res.set_header("Connection", "close");
-      sendError(res, 403,
-                hostOk ? "requests from other sites are refused (Origin is not this machine)"
-                       : "this server only answers to localhost, 127.0.0.1 or [::1] (Host header refused)");
-      return httplib::Server::HandlerResponse::Handled;
-    });
-  }
+}
 
-  // ---- the pipeline's stage vocabulary (the job's "stages" use these names)
+/// Answers only requests for this machine (Host) from this machine (Origin).
+void installLoopbackGuard(httplib::Server& svr) {
+  svr.set_pre_routing_handler([](const Request& req, Response& res) {
+    const std::string host = hostPart(req.get_header_value("Host"));
+    const bool hostOk = host == "localhost" || host == "127.0.0.1" || host == "[::1]";
+    bool originOk = true;
+    if (req.has_header("Origin")) {
+      const std::string origin = req.get_header_value("Origin");
+      const std::string oh = hostPart(origin);
+      originOk = oh == "localhost" || oh == "127.0.0.1" || oh == "[::1]";
+    }
+    if (hostOk && originOk) return httplib::Server::HandlerResponse::Unhandled;
+    res.set_header("Connection", "close");
+    sendError(res, 403,
+              hostOk ? "requests from other sites are refused (Origin is not this machine)"
+                     : "this server only answers to localhost, 127.0.0.1 or [::1] (Host header refused)");
+    return httplib::Server::HandlerResponse::Handled;
+  });
+}
+
+/// GET /api/stages: the pipeline's stage vocabulary (the job's "stages" use these names).
+void installStageRoute(httplib::Server& svr) {
   svr.Get("/api/stages", guarded([](const Request&, Response& res) {
             nlohmann::json list = nlohmann::json::array();
             for (Stage st : kStages) list.push_back({{"name", stageName(st)}, {"label", stageLabel(st)}});
             sendJson(res, 200, list);
           }));
+}
 
-  // ---- projects
+void installProjectRoutes(httplib::Server& svr, Studio& studio) {
+  Studio* s = &studio;
   svr.Post("/api/projects", guardedReader([s](const Request&, Response& res, const ContentReader& r) {
              readBody(r, 0);
              sendJson(res, 201, s->createProject());
@@ -289,8 +328,11 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
                s->deleteProject(req.matches[1]);
                res.status = 204;
              }));
+}
 
-  // ---- uploads
+/// The sketch and video uploads and the files made of them (sketch.png, frames).
+void installUploadRoutes(httplib::Server& svr, Studio& studio) {
+  Studio* s = &studio;
   svr.Put(std::string("/api/projects/") + kId + "/sketch",
           guardedReader([s](const Request& req, Response& res, const ContentReader& r) {
             const std::string id = req.matches[1];
@@ -301,38 +343,7 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
           }));
   svr.Put(std::string("/api/projects/") + kId + "/video",
           guardedReader([s](const Request& req, Response& res, const ContentReader& r) {
-            const std::string id = req.matches[1];
-            const std::string path = s->videoUploadPath(id);
-            std::FILE* f = std::fopen(path.c_str(), "wb");
-            std::string head;
-            std::size_t total = 0;
-            bool tooLarge = false, writeFailed = f == nullptr;
-            const std::size_t limit = s->options().maxVideoBytes;
-            r([&](const char* data, std::size_t n) {
-              if (head.size() < 64) head.append(data, std::min<std::size_t>(n, 64 - head.size()));
-              total += n;
-              if (total > limit) tooLarge = true;
-              if (!tooLarge && !writeFailed && std::fwrite(data, 1, n, f) != n) writeFailed = true;
-              return true;
-            });
-            if (f && std::fclose(f) != 0) writeFailed = true;
-            auto drop = [&] { std::remove(path.c_str()); };
-            if (tooLarge) {
-              drop();
-              throw ApiError(413, videoTooLarge(*s));
-            }
-            const std::string type = sniffVideo(head);
-            if (type.empty()) {
-              drop();
-              throw ApiError(415, "video: not a video we accept (MP4/MOV, WebM/MKV, AVI or animated GIF), judged by "
-                                  "its content");
-            }
-            if (writeFailed) {
-              drop();
-              s->project(id);  // 404 when the project went away meanwhile
-              throw ApiError(500, "cannot store the video (disk full?)");
-            }
-            sendJson(res, 202, s->putVideo(id, path, type));
+            receiveVideo(*s, req, res, r);
           }));
   svr.Get(std::string("/api/projects/") + kId + "/sketch.png", guarded([s](const Request& req, Response& res) {
             sendFile(req, res, s->sketchFile(req.matches[1]), "sketch.png");
@@ -342,8 +353,10 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
             const long n = std::stol(req.matches[2]);
             sendFile(req, res, s->frameFile(req.matches[1], n), "frame.jpg");
           }));
+}
 
-  // ---- skeletons
+void installSkeletonRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
+  Studio* s = &studio;
   svr.Put(std::string("/api/projects/") + kId + "/skeleton",
           guardedReader([s, o](const Request& req, Response& res, const ContentReader& r) {
             json body = parseJsonBody(readBody(r, o.maxJsonBytes), o, false);
@@ -354,8 +367,11 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
             json body = parseJsonBody(readBody(r, o.maxJsonBytes), o, false);
             sendJson(res, 200, s->putSketchSkeleton(req.matches[1], body));
           }));
+}
 
-  // ---- jobs
+/// Starting map and animate, polling and cancelling jobs.
+void installJobRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
+  Studio* s = &studio;
   svr.Post(std::string("/api/projects/") + kId + "/map",
            guardedReader([s](const Request& req, Response& res, const ContentReader& r) {
              readBody(r, 0);
@@ -372,14 +388,18 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
                s->cancelJob(req.matches[1]);
                res.status = 204;
              }));
+}
 
-  // ---- results
+void installResultRoutes(httplib::Server& svr, Studio& studio) {
+  Studio* s = &studio;
   svr.Get(std::string("/api/projects/") + kId + "/results/(.+)", guarded([s](const Request& req, Response& res) {
             const std::string name = req.matches[2];
             sendFile(req, res, s->resultFile(req.matches[1], name), name);
           }));
+}
 
-  // ---- the page
+/// Everything else that is not /api: the embedded page's files.
+void installPageRoute(httplib::Server& svr) {
   svr.Get("/.*", guarded([](const Request& req, Response& res) {
             if (req.path.rfind("/api/", 0) == 0 || req.path == "/api")
               throw ApiError(404, "not found: " + req.method + " " + req.path.substr(0, 200));
@@ -393,6 +413,29 @@ void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
               }
             throw ApiError(404, "not found: " + req.path.substr(0, 200));
           }));
+}
+
+}  // namespace
+
+bool isLoopbackHost(const std::string& host) {
+  std::string h = lower(host);
+  return h == "localhost" || h == "::1" || h == "[::1]" || h.rfind("127.", 0) == 0;
+}
+
+void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
+  const auto& so = studio.options();
+  svr.set_payload_max_length(std::max({so.maxImageBytes, so.maxVideoBytes, o.maxJsonBytes}) + 1);
+  installErrorHandlers(svr, studio);
+  installEarlySizeCheck(svr, studio, o);
+  if (o.loopbackOnly) installLoopbackGuard(svr);
+  // The routes, in the order httplib tries them: the page's catch-all last.
+  installStageRoute(svr);
+  installProjectRoutes(svr, studio);
+  installUploadRoutes(svr, studio);
+  installSkeletonRoutes(svr, studio, o);
+  installJobRoutes(svr, studio, o);
+  installResultRoutes(svr, studio);
+  installPageRoute(svr);
 }
 
 }  // namespace sketchanim::app::studio
