@@ -278,6 +278,59 @@ void convertInChild(const std::string& exe, const std::string& bytes, const std:
                           std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
 }
 
+void removeQuietly(const fs::path& p) {
+  std::error_code ec;
+  fs::remove(p, ec);
+}
+
+/// The uploaded image's type, judged by its content: 413 when it is too large,
+/// 415 when it is no image we accept.
+std::string acceptedImageType(const std::string& bytes, std::size_t maxBytes) {
+  if (bytes.size() > maxBytes)
+    throw ApiError(413, "the image is larger than " + std::to_string(maxBytes >> 20) +
+                            " MB (raise the limit with --max-image-mb)");
+  std::string type = sniffImage(std::string_view(bytes).substr(0, 64));
+  if (type.empty())
+    throw ApiError(415, "sketch: not an image we accept (PNG, JPEG, BMP, WebP or GIF), judged by its content");
+  return type;
+}
+
+/// The uploaded sketch decoded (in a child process unless opt.decodeInChild is
+/// off) to the PNG `part` in the project folder `dir`: its size. 404 when the
+/// folder vanished meanwhile, 422 when the image is too small to animate.
+cv::Size decodeSketchToPng(std::string bytes, const std::string& type, const fs::path& dir, const fs::path& part,
+                           const StudioOptions& opt, const std::string& id) {
+  const std::string deleted = "no project " + id + " (it was deleted during the upload)";
+  cv::Size size;
+  if (opt.decodeInChild) {
+    convertInChild(opt.executable, bytes, type, dir, part, opt.jobMemoryMb);
+    try {
+      const ImageHeader h = readImageHeader(part.string());
+      size = {h.width, h.height};
+    } catch (const InputError&) {
+      removeQuietly(part);
+      throw ApiError(404, deleted);
+    }
+  } else {
+    const cv::Mat bgra = decodeSketch(std::move(bytes), type);
+    size = bgra.size();
+    if (size.width >= 16 && size.height >= 16) {
+      try {
+        writePng(part.string(), bgra);
+      } catch (const InputError&) {
+        removeQuietly(part);
+        throw ApiError(404, deleted);
+      }
+    }
+  }
+  if (size.width < 16 || size.height < 16) {
+    removeQuietly(part);
+    throw ApiError(422, "sketch: the image is too small to animate (" + std::to_string(size.width) + "x" +
+                            std::to_string(size.height) + ", need at least 16x16)");
+  }
+  return size;
+}
+
 }  // namespace
 
 // ------------------------------------------------------------ life cycle --
@@ -430,73 +483,36 @@ void Studio::clearSketchSkeleton(Project& p) {
 // --------------------------------------------------------------- uploads --
 
 json Studio::putSketch(const std::string& id, std::string bytes) {
-  if (bytes.size() > opt_.maxImageBytes)
-    throw ApiError(413, "the image is larger than " + std::to_string(opt_.maxImageBytes >> 20) +
-                            " MB (raise the limit with --max-image-mb)");
-  const std::string type = sniffImage(std::string_view(bytes).substr(0, 64));
-  if (type.empty())
-    throw ApiError(415, "sketch: not an image we accept (PNG, JPEG, BMP, WebP or GIF), judged by its content");
+  const std::string type = acceptedImageType(bytes, opt_.maxImageBytes);
   fs::path dir;
   {
     std::lock_guard lk(m_);
     dir = findProject(id)->dir;
   }
   const fs::path part = dir / (".sketch-" + randomId() + ".png");
-  int width = 0, height = 0;
-  if (opt_.decodeInChild) {
-    convertInChild(opt_.executable, bytes, type, dir, part, opt_.jobMemoryMb);
-    try {
-      ImageHeader h = readImageHeader(part.string());
-      width = h.width;
-      height = h.height;
-    } catch (const InputError&) {
-      std::error_code ec;
-      fs::remove(part, ec);
-      throw ApiError(404, "no project " + id + " (it was deleted during the upload)");
-    }
-  } else {
-    cv::Mat bgra = decodeSketch(std::move(bytes), type);
-    width = bgra.cols;
-    height = bgra.rows;
-    if (width >= 16 && height >= 16) {
-      try {
-        writePng(part.string(), bgra);
-      } catch (const InputError&) {
-        std::error_code ec;
-        fs::remove(part, ec);
-        throw ApiError(404, "no project " + id + " (it was deleted during the upload)");
-      }
-    }
-  }
-  if (width < 16 || height < 16) {
-    std::error_code ec;
-    fs::remove(part, ec);
-    throw ApiError(422, "sketch: the image is too small to animate (" + std::to_string(width) + "x" +
-                            std::to_string(height) + ", need at least 16x16)");
-  }
+  const cv::Size size = decodeSketchToPng(std::move(bytes), type, dir, part, opt_, id);
   {
     std::lock_guard lk(m_);
     std::shared_ptr<Project> p;
     try {
       p = findProject(id);
     } catch (const ApiError&) {
-      std::error_code ec;
-      fs::remove(part, ec);
+      removeQuietly(part);
       throw;
     }
     std::error_code ec;
     fs::rename(part, p->dir / "sketch.png", ec);
     if (ec) throw ApiError(500, "cannot store the sketch: " + ec.message());
     p->hasSketch = true;
-    p->sketchW = width;
-    p->sketchH = height;
+    p->sketchW = size.width;
+    p->sketchH = size.height;
     p->sketchType = type;
     ++p->gens.sketch;
     clearSketchSkeleton(*p);
     clearResults(*p);
   }
   emptyTrash();
-  return {{"width", width}, {"height", height}, {"type", type}};
+  return {{"width", size.width}, {"height", size.height}, {"type", type}};
 }
 
 std::string Studio::videoUploadPath(const std::string& id) {
