@@ -14,6 +14,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -934,6 +935,190 @@ TEST(BadInput, DemoOutUnderAFile) {
   c.in("file", "x");
   std::string o = (c.dir / "file" / "demo").string();
   refused(c, {"demo", "--out", o}, 1, {o + ": "});
+}
+
+// ------------------------------------ outputs never replace an input -----
+// However the output is spelled (a trailing slash, "." and "..", a hard
+// link), whichever output it is (--out, --posed, --report, --progress-file,
+// a file a --debug or --preview folder receives), and whatever stands there
+// (a FIFO, a device).
+
+TEST(BadInput, OutputSpelledWithATrailingSlashEqualsAnInput) {
+  Case c;
+  const Inputs& in = inputs();
+  const std::string img = c.in("t.png", readFile(in.sketch));
+  const std::string k = c.in("k.json", readFile(in.skeleton));
+  const std::string v = c.in("v.gif", readFile(in.gif));
+  const std::string V = c.in("V.txt", readFile(in.V));
+  const std::vector<std::string> mention{"overwrite the input"};
+  refused(c, {"segment", "--image", img, "--out", img + "/"}, 1, mention);
+  refused(c, {"segment", "--image", img, "--out", img + "/."}, 1, mention);
+  refused(c, {"convert", "--image", img, "--out", img + "//"}, 1, mention);
+  refused(c, {"map", "--sketch", in.sketch, "--frame", in.frame, "--skeleton", k, "--out", k + "/"}, 1, mention);
+  refused(c, {"track", "--video", v, "--skeleton", k, "--out", k + "/", "--tracker", "fast"}, 1, mention);
+  refused(c, {"animate", "--sketch", in.sketch, "--video", v, "--skeleton", k, "--out", v + "/"}, 1, mention);
+  refused(c, {"weights", "--vertices", V, "--faces", in.F, "--joints", in.C, "--bones", in.BE, "--out", V + "/"}, 1,
+          mention);
+}
+
+TEST(BadInput, OutputIsAHardLinkToAnInput) {
+  Case c;
+  const std::string img = c.in("t.png", readFile(inputs().sketch));
+  fs::create_directories(c.dir / "other");
+  fs::create_hard_link(img, c.dir / "other" / "mask.png");
+  refused(c, {"segment", "--image", img, "--out", (c.dir / "other" / "mask.png").string()}, 1,
+          {"overwrite the input"});
+}
+
+TEST(BadInput, ProgressFileEqualsAnInput) {
+  Case c;
+  const std::string k = c.in("k.json", readFile(inputs().skeleton));
+  refused(c, {"--progress-file", k, "track", "--video", inputs().gif, "--skeleton", k, "--out", c.o("t.json")}, 1,
+          {k, "overwrite the input"});
+  refused(c, {"--progress-file", k + "/", "map", "--sketch", inputs().sketch, "--frame", inputs().frame, "--skeleton",
+              k, "--out", c.o("m.json")},
+          1, {"overwrite the input"});
+}
+
+TEST(BadInput, ReportEqualsTheBackground) {
+  Case c;
+  const std::string bg = c.in("bg.png", readFile(inputs().frame));
+  refused(c, {"animate", "--sketch", inputs().sketch, "--video", inputs().gif, "--skeleton", inputs().skeleton,
+              "--background", bg, "--out", c.o("a.gif"), "--report", bg},
+          1, {bg, "overwrite the input"});
+}
+
+TEST(BadInput, DebugFolderHoldingAnInput) {
+  Case c;
+  fs::create_directories(c.dir / "d");
+  const std::string k = (c.dir / "d" / "sketch_skeleton.json").string();
+  writeFile(k, readFile(inputs().sketchSkeleton));
+  refused(c, {"animate", "--sketch", inputs().sketch, "--video", inputs().gif, "--skeleton", inputs().skeleton,
+              "--sketch-skeleton", k, "--out", c.o("a.gif"), "--debug", (c.dir / "d").string()},
+          1, {k, "overwrite the input"});
+  refused(c, {"animate", "--sketch", inputs().sketch, "--video", inputs().gif, "--skeleton", inputs().skeleton,
+              "--sketch-skeleton", k, "--out", c.o("a.gif"), "--preview", (c.dir / "d" / ".").string()},
+          1, {"overwrite the input"});
+  if (!haveFfmpeg()) GTEST_SKIP() << "ffmpeg not installed (track's debug video is an MP4)";
+  const std::string v = (c.dir / "d" / "tracked.mp4").string();
+  writeFile(v, readFile(inputs().mp4));
+  refused(c, {"track", "--video", v, "--skeleton", inputs().skeleton, "--out", c.o("t.json"), "--debug",
+              (c.dir / "d").string()},
+          1, {v, "overwrite the input"});
+}
+
+/// The files a command's --debug folder receives, found by running it.
+std::vector<std::string> debugFilesOf(std::vector<std::string> args, const fs::path& dir) {
+  fs::remove_all(dir);
+  args.insert(args.end(), {"--debug", dir.string()});
+  CliResult r = testing::runCli(args);
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  return testing::listDir(dir);
+}
+
+// Every file a --debug folder receives is checked before any work: an input
+// standing at that name (passed through an option whose content is read
+// only later) is refused, and no output is written.
+TEST(BadInput, EveryDebugFileNameIsCheckedBeforeWork) {
+  const Inputs& in = inputs();
+  struct Command {
+    std::vector<std::string> args;
+    std::string slot;  // an input option to carry the file at the debug name
+  };
+  Case c;
+  const std::vector<Command> commands{
+      {{"segment", "--image", in.sketch, "--skeleton", in.sketchSkeleton, "--out", c.o("m.png")}, "--mask-of-nothing"},
+      {{"map", "--sketch", in.sketch, "--frame", in.frame, "--skeleton", in.skeleton, "--out", c.o("k.json")},
+       "--sketch-mask"},
+      {{"animate", "--sketch", in.sketch, "--video", in.gif, "--skeleton", in.skeleton, "--out", c.o("a.gif"),
+        "--tracker", "fast"},
+       "--sketch-mask"},
+  };
+  int checked = 0;
+  for (const auto& cmd : commands) {
+    if (cmd.args[0] == "animate" && !haveFfmpeg()) continue;  // its debug folder gets an MP4
+    const fs::path d = c.dir / "dbg";
+    const std::vector<std::string> names = debugFilesOf(cmd.args, d);
+    EXPECT_FALSE(names.empty()) << cmd.args[0];
+    fs::remove_all(c.out);
+    fs::create_directories(c.out);
+    for (const auto& name : names) {
+      fs::remove_all(d);
+      fs::create_directories(d);
+      const std::string input = (d / name).string();
+      writeFile(input, readFile(in.sketchMask));
+      std::vector<std::string> args = cmd.args;
+      if (cmd.slot == "--mask-of-nothing") {
+        // segment reads only --image and --skeleton: the image itself stands at the name.
+        writeFile(input, readFile(in.sketch));
+        args[2] = input;
+      } else {
+        args.insert(args.end(), {cmd.slot, input});
+      }
+      args.insert(args.end(), {"--debug", d.string()});
+      SCOPED_TRACE(cmd.args[0] + " --debug .../" + name);
+      refused(c, args, 1, {input, "overwrite the input"});
+      ++checked;
+    }
+    fs::remove_all(d);
+  }
+  EXPECT_GE(checked, haveFfmpeg() ? 20 : 3);
+}
+
+TEST(BadInput, OutputIsAFifoOrADevice) {
+  Case c;
+  // The FIFO lives outside the case's folder: the snapshot would block reading it.
+  const fs::path nodes = c.dir.string() + "-nodes";
+  fs::remove_all(nodes);
+  fs::create_directories(nodes);
+  const std::string fifo = (nodes / "fifo.png").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  CliResult r = testing::runCli({"segment", "--image", inputs().sketch, "--out", fifo});
+  EXPECT_EQ(r.exitCode, 1) << r.err;
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(fifo + ": is a FIFO"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::is_fifo(fifo));
+  EXPECT_EQ(testing::listDir(nodes), (std::vector<std::string>{"fifo.png"}));
+  fs::remove_all(nodes);
+  fs::create_symlink("/dev/null", c.out / "null.json");
+  refused(c, {"track", "--video", inputs().gif, "--skeleton", inputs().skeleton, "--out", c.o("null.json")}, 1,
+          {"null.json: is a character device"});
+  refused(c, {"animate", "--sketch", inputs().sketch, "--video", inputs().gif, "--skeleton", inputs().skeleton,
+              "--out", c.o("a.gif"), "--report", "/dev/null"},
+          1, {"/dev/null: is a character device"});
+  EXPECT_TRUE(fs::is_symlink(c.out / "null.json"));
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+}
+
+TEST(BadInput, JsonNestedTooDeepIsOneLineForEveryCommand) {
+  Case c;
+  const std::string deep = c.in("deep.json", "{\"joints\": " + std::string(100000, '[') + std::string(100000, ']') + "}");
+  const std::vector<std::string> mention{deep + ": not valid JSON (nested deeper than 64 levels)"};
+  refused(c, {"check", deep}, 1, mention);
+  refused(c, {"track", "--video", inputs().gif, "--skeleton", deep, "--out", c.o("t.json")}, 1, mention);
+  refused(c, {"map", "--sketch", inputs().sketch, "--frame", inputs().frame, "--skeleton", deep, "--out",
+              c.o("k.json")},
+          1, mention);
+  refused(c, {"animate", "--sketch", inputs().sketch, "--video", inputs().gif, "--skeleton", inputs().skeleton,
+              "--sketch-skeleton", deep, "--out", c.o("a.gif")},
+          1, mention);
+}
+
+TEST(BadInput, FramesNeverTouchesANameItDidNotCreate) {
+  // A file or a folder named like the old staging name ("OUT.part") is the
+  // user's: frames leaves both alone and writes OUT.
+  Case c;
+  const std::string clip = c.in("clip.part", readFile(inputs().gif));
+  CliResult r = testing::runCli({"frames", "--video", clip, "--out", (c.dir / "clip").string()});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(readFile(clip), readFile(inputs().gif));
+  EXPECT_TRUE(fs::exists(c.dir / "clip" / "info.json"));
+  fs::create_directories(c.dir / "keep.part");
+  writeFile(c.dir / "keep.part" / "mine.txt", "mine");
+  r = testing::runCli({"frames", "--video", inputs().gif, "--out", (c.dir / "keep").string()});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(readFile(c.dir / "keep.part" / "mine.txt"), "mine");
+  for (const auto& name : testing::listDir(c.dir)) EXPECT_EQ(name.find(".tmp-"), std::string::npos) << name;
 }
 
 // ------------------------------------------------------------- disk full --

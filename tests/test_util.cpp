@@ -33,37 +33,95 @@ fs::path freshTempDir() {
   return dir;
 }
 
-CliResult runCli(const std::vector<std::string>& args) {
-  fs::path base = fs::path(SKETCHANIM_TEST_TMP) / "cli";
-  fs::create_directories(base);
-  static int counter = 0;
-  std::string stem = (base / (std::to_string(::getpid()) + "_" + std::to_string(counter++))).string();
-  std::string outPath = stem + ".out", errPath = stem + ".err";
+namespace {
 
+/// Output files for one CLI run, unique per process and call.
+struct CliCapture {
+  std::string outPath, errPath;
+  explicit CliCapture(const std::string& tag) {
+    fs::path base = fs::path(SKETCHANIM_TEST_TMP) / "cli";
+    fs::create_directories(base);
+    static int counter = 0;
+    std::string stem = (base / (tag + std::to_string(::getpid()) + "_" + std::to_string(counter++))).string();
+    outPath = stem + ".out";
+    errPath = stem + ".err";
+  }
+  /// Reads stdout/stderr into r and removes the files.
+  void collect(CliResult& r) const {
+    r.out = readFile(outPath);
+    r.err = readFile(errPath);
+    fs::remove(outPath);
+    fs::remove(errPath);
+  }
+};
+
+/// Starts the built binary with args, stdin from /dev/null and stdout/stderr
+/// into the capture's files. Returns its pid, or -1.
+pid_t spawnCli(const std::vector<std::string>& args, const CliCapture& capture) {
   std::vector<std::string> argvStore{SKETCHANIM_BIN};
   argvStore.insert(argvStore.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (auto& a : argvStore) argv.push_back(a.data());
   argv.push_back(nullptr);
-
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 1, outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 1, capture.outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, capture.errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   pid_t pid = 0;
+  const bool started = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ) == 0;
+  posix_spawn_file_actions_destroy(&actions);
+  return started ? pid : -1;
+}
+
+}  // namespace
+
+CliResult runCli(const std::vector<std::string>& args) {
+  const CliCapture capture("");
   CliResult r;
-  if (posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ) == 0) {
+  const pid_t pid = spawnCli(args, capture);
+  if (pid > 0) {
     int status = 0;
     waitpid(pid, &status, 0);
     r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   }
-  posix_spawn_file_actions_destroy(&actions);
-  r.out = readFile(outPath);
-  r.err = readFile(errPath);
-  fs::remove(outPath);
-  fs::remove(errPath);
+  capture.collect(r);
   return r;
+}
+
+InterruptedRun runCliAndSignalAt(const std::vector<std::string>& args, const fs::path& watch,
+                                 const std::string& stage, int sig, double timeoutSeconds) {
+  const CliCapture capture("sig_");
+  InterruptedRun run;
+  const pid_t pid = spawnCli(args, capture);
+  if (pid < 0) return run;
+  const std::string needle = stage + "\t";
+  int status = 0;
+  bool ended = false;
+  for (int waited = 0; waited < timeoutSeconds * 1000; waited += 2) {
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      ended = true;
+      break;
+    }
+    if (!run.sent) {
+      const std::string progress = readFile(watch);
+      if (progress.rfind(needle, 0) == 0 || progress.find("\n" + needle) != std::string::npos) {
+        ::kill(pid, sig);
+        run.sent = true;
+      }
+    }
+    ::usleep(2000);
+  }
+  if (!ended) {
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, &status, 0);
+    run.result.exitCode = -1;
+  } else {
+    run.result.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    run.killedBySignal = WIFSIGNALED(status);
+  }
+  capture.collect(run.result);
+  return run;
 }
 
 CliResult runCliWithLimit(const std::vector<std::string>& args, int resource, rlim_t value) {

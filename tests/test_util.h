@@ -29,6 +29,18 @@ CliResult runCli(const std::vector<std::string>& args);
 /// through pipes, which such limits do not affect.
 CliResult runCliWithLimit(const std::vector<std::string>& args, int resource, rlim_t value);
 
+/// Runs the CLI and sends it signal sig as soon as the file `watch` (its
+/// --progress-file) holds a line starting with `stage` + TAB. `sent` says
+/// whether the signal went out before the process ended by itself. The
+/// process is given timeoutSeconds in all (then killed; exitCode -1).
+struct InterruptedRun {
+  CliResult result;
+  bool sent = false;
+  bool killedBySignal = false;  ///< died of the signal instead of exiting
+};
+InterruptedRun runCliAndSignalAt(const std::vector<std::string>& args, const std::filesystem::path& watch,
+                                 const std::string& stage, int sig, double timeoutSeconds = 120);
+
 /// Writes bytes to a file (creating it).
 void writeFile(const std::filesystem::path& path, const std::string& bytes);
 /// Reads a whole file as bytes ("" if missing).

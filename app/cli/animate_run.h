@@ -33,6 +33,23 @@ PipelineResult runAnimation(const PipelineInput& input, FrameSource& video, Pipe
 /// Creates a --debug folder (and its parents); an input error when it cannot.
 void makeDebugFolder(const std::string& dir);
 
+/// The files each command's --debug (or animate's --preview) folder
+/// receives, checked against the inputs before any work (a test runs each
+/// command and compares the folder with its list).
+inline const std::vector<std::string> kSegmentDebugFiles{"mask_overlay.png", "mesh.png"};
+inline const std::vector<std::string> kMapDebugFiles{"sketch_mask.png",      "frame_mask.png",
+                                                     "sketch_skeleton.json", "sketch_skeleton_posed.json",
+                                                     "sketch_skeleton.png",  "correspondence.png"};
+inline const std::vector<std::string> kTrackDebugFiles{"tracked.mp4", "tracked_sheet.png"};
+inline const std::vector<std::string> kAnimateDebugFiles{
+    "sketch_mask.png",  "frame_mask.png",      "sketch_boundary.txt", "video_boundary.txt",
+    "sketch_skeleton.json", "sketch_skeleton_posed.json", "tracks.json", "mesh_V.txt",
+    "mesh_F.txt",       "weights.txt",         "sketch_skeleton.png", "sketch_mesh.png",
+    "correspondence.png", "weights.png",       "contact_sheet.png",   "tracked.mp4",
+    "tracked_sheet.png"};
+inline const std::vector<std::string> kAnimatePreviewFiles{"texture.png", "sketch_skeleton.json",
+                                                           "video_skeleton.json", "tracks.json", "preview.json"};
+
 /// Writes dir/tracked.mp4 (the tracked skeleton drawn over every frame of the
 /// video; hidden joints drawn as hollow squares) and dir/tracked_sheet.png (8 of them).
 void writeTrackedVideo(const std::string& videoPath, const Tracks& tracks, const Eigen::MatrixX2i& bones,

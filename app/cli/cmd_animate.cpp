@@ -26,16 +26,17 @@ struct AnimateArgs {
 };
 
 int runAnimate(const AnimateArgs& a, Context& ctx) {
-  std::vector<std::string> inputs{a.sketch, a.video, a.skeleton, a.sketchMask, a.videoMask, a.sketchSkeleton};
-  for (const auto& out : a.outs) {
-    checkOutputPath(out, inputs);
-    videoFormatFromPath(out);  // refuses an unknown extension before any work
-  }
+  std::vector<std::string> inputs{a.sketch,    a.video,          a.skeleton,  a.sketchMask,
+                                  a.videoMask, a.sketchSkeleton, a.background};
+  std::vector<std::string> outputs = a.outs;
+  outputs.insert(outputs.end(), {a.report, a.debug, a.preview});
+  ctx.guardOutputs(inputs, outputs, a.debug, kAnimateDebugFiles);
+  ctx.guardOutputs(inputs, {}, a.preview, kAnimatePreviewFiles);
+  for (const auto& out : a.outs) videoFormatFromPath(out);  // refuses an unknown extension before any work
   for (std::size_t i = 0; i < a.outs.size(); ++i)
     for (std::size_t k = 0; k < i; ++k)
       if (fs::weakly_canonical(a.outs[i]) == fs::weakly_canonical(a.outs[k]))
         throw inputError(a.outs[i], "is given twice as --out");
-  if (!a.report.empty()) checkOutputPath(a.report, inputs);
 
   PipelineInput in;
   LoadedImage sketch = loadImage(a.sketch);

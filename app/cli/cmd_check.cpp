@@ -6,6 +6,7 @@
 
 #include "cli/command.h"
 #include "sketchanim/core/error.h"
+#include "sketchanim/core/json_input.h"
 #include "sketchanim/io/fs_util.h"
 #include "sketchanim/io/image_io.h"
 #include "sketchanim/core/skeleton.h"
@@ -43,6 +44,7 @@ void checkTracksAgainstSize(const std::string& file, const Tracks& t, int w, int
 int runCheck(const CheckArgs& a) {
   std::string text = readTextFile(a.file, 256u << 20);
   if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw inputError(a.file, "file is empty");
+  if (const std::string p = jsonNestingProblem(text); !p.empty()) throw inputError(a.file, "not valid JSON (" + p + ")");
   bool isTracks = false;
   try {
     auto doc = nlohmann::json::parse(text);

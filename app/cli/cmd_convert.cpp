@@ -26,7 +26,7 @@ struct ConvertArgs {
 };
 
 int runConvert(const ConvertArgs& a, Context& ctx) {
-  checkOutputPath(a.out, {a.image});
+  ctx.guardOutputs({a.image}, {a.out});
   const ImageLimits& limits = imageLimitDefaults();
   cv::Mat bgra;
   if (isGif(a.image)) {

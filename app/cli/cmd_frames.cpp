@@ -25,24 +25,15 @@ struct FramesArgs {
 };
 
 int runFrames(const FramesArgs& a, Context& ctx) {
-  checkOutputPath(a.out, {a.video});
+  ctx.guardOutputs({a.video}, {a.out});
   std::error_code ec;
   if (fs::exists(a.out, ec) && !(fs::is_directory(a.out, ec) && fs::is_empty(a.out, ec)))
     throw inputError(a.out, "already exists and is not an empty folder");
   VideoReader reader(a.video);
   const VideoInfo info = reader.info();
-  // Everything goes to a sibling folder first, renamed to DIR when complete.
-  const fs::path part = fs::path(a.out).string() + ".part";
-  fs::remove_all(part, ec);
-  fs::create_directories(part, ec);
-  if (!fs::is_directory(part)) throw inputError(a.out, "cannot create the folder");
-  struct Cleanup {
-    fs::path dir;
-    ~Cleanup() {
-      std::error_code e;
-      if (!dir.empty()) fs::remove_all(dir, e);
-    }
-  } cleanup{part};
+  // Everything goes to a new folder of this run's own, renamed to OUT when complete.
+  AtomicOutput staging(a.out, OutputKind::Folder);
+  const fs::path part = staging.tempPath();
 
   const std::vector<int> params{cv::IMWRITE_JPEG_QUALITY, a.quality};
   cv::Mat frame;
@@ -60,10 +51,7 @@ int runFrames(const FramesArgs& a, Context& ctx) {
   nlohmann::json j = {{"width", info.width},        {"height", info.height}, {"fps", info.fps},
                       {"frames", info.frameCount},  {"written", n},          {"warning", info.warning}};
   writeTextFileAtomic((part / "info.json").string(), j.dump(1));
-  if (fs::exists(a.out, ec)) fs::remove(a.out, ec);  // the empty folder checked above
-  fs::rename(part, a.out, ec);
-  if (ec) throw inputError(a.out, "cannot rename the finished folder into place: " + ec.message());
-  cleanup.dir.clear();
+  staging.commit();  // replaces the empty folder checked above
   ctx.info("wrote " + std::to_string(n) + " frames to " + a.out);
   return 0;
 }

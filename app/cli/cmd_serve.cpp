@@ -1,7 +1,7 @@
 // sketchanim serve [--host 127.0.0.1] [--port 8080] [--workdir DIR] ...:
 // the studio, a web page plus the JSON API of docs/studio-api.md. Heavy work
 // runs in child processes of this binary (frames, map, animate), one queue
-// for all users. SIGINT/SIGTERM stop the server: jobs are killed and the
+// for all users. SIGINT/SIGTERM/SIGHUP stop the server: jobs are killed and the
 // temporary work folder is removed.
 #include <pthread.h>
 #include <signal.h>
@@ -95,12 +95,13 @@ int runServe(const ServeArgs& a, Context& ctx) {
     ctx.warn("--host " + a.host +
              ": the studio has no login; anyone who can reach this machine on the network can use it");
 
-  // SIGINT/SIGTERM are taken by one thread (sigwait) that stops the server;
-  // every other thread (and, until exec, every job) has them blocked.
+  // SIGINT/SIGTERM/SIGHUP are taken by one thread (sigwait) that stops the
+  // server; every other thread (and, until exec, every job) has them blocked.
   sigset_t sigs;
   sigemptyset(&sigs);
   sigaddset(&sigs, SIGINT);
   sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGHUP);
   sigaddset(&sigs, SIGUSR1);
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
   ::signal(SIGPIPE, SIG_IGN);

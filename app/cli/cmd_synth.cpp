@@ -154,9 +154,7 @@ Registrar reg("synth", "Write a synthetic case with ground truth (sketch, video,
                   if (!fs::exists(dir, ec)) {
                     if (dir.has_parent_path()) fs::create_directories(dir.parent_path(), ec);
                     if (ec) throw inputError(*out, "cannot create the folder: " + ec.message());
-                    staging = std::make_unique<AtomicOutput>(dir.string());
-                    fs::create_directory(staging->tempPath(), ec);
-                    if (ec) throw inputError(*out, "cannot create the folder: " + ec.message());
+                    staging = std::make_unique<AtomicOutput>(dir.string(), OutputKind::Folder);
                     target = staging->tempPath();
                   }
                   SynthOptions o;

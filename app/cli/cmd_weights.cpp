@@ -101,7 +101,7 @@ void checkIndices(const std::string& path, const std::vector<std::vector<double>
 }
 
 int runWeights(const WeightsArgs& a, Context& ctx) {
-  checkOutputPath(a.out, {a.vertices, a.faces, a.joints, a.bones});
+  ctx.guardOutputs({a.vertices, a.faces, a.joints, a.bones}, {a.out});
   auto t0 = std::chrono::steady_clock::now();
   auto vRows = readTable(a.vertices, 2, false);
   auto fRows = readTable(a.faces, 3, true);

@@ -30,6 +30,16 @@ struct Context {
   void info(const std::string& message);
   /// A warning: always printed on stderr as "warning: ...".
   void warn(const std::string& message);
+  /// The start of a command that writes: registers its inputs as protected
+  /// for the whole run (no output, --report, --progress-file or file a
+  /// --debug folder receives may replace one, however its path is spelled;
+  /// io/run_guard.h) and checks each output (and --progress-file) before
+  /// any work. Empty names are skipped.
+  void guardOutputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs);
+  /// The same, with the files a --debug folder will receive (dir/name for
+  /// each name; none when dir is empty) checked as outputs too.
+  void guardOutputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs,
+                    const std::string& folder, const std::vector<std::string>& folderFiles);
 
   /// --progress-file: progress() also appends "stage<TAB>fraction" lines to
   /// this file (flushed per line, one per percent at most), for the studio.

@@ -1,17 +1,23 @@
 // sketchanim: animate a hand-drawn sketch with the motion of a video.
 // Exit codes: 0 success, 1 bad input (one line naming the file), 2 bad usage.
+#include <pthread.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 #include <string>
+#include <thread>
 #include <opencv2/core/utility.hpp>
 
 #include "cli/command.h"
 #include "sketchanim/core/error.h"
+#include "sketchanim/io/fs_util.h"
 #include "sketchanim/io/image_io.h"
+#include "sketchanim/io/run_guard.h"
 #include "sketchanim/io/video_io.h"
 
 namespace sketchanim::app {
@@ -60,6 +66,27 @@ void Context::report(const std::string& stage, const std::string& label, double 
   if (fraction >= 1.0) lastTenth_ = -1;
 }
 
+void Context::guardOutputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs) {
+  sketchanim::protectInputs(inputs);
+  for (const auto& out : outputs)
+    if (!out.empty()) sketchanim::checkOutputPath(out, inputs);
+  // The progress file is appended to, so a FIFO or a terminal may take it;
+  // it may never be an input.
+  if (!progressFile.empty()) sketchanim::refuseInputOverwrite(progressFile, false);
+}
+
+void Context::guardOutputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs,
+                           const std::string& folder, const std::vector<std::string>& folderFiles) {
+  guardOutputs(inputs, outputs);
+  if (folder.empty()) return;
+  // The folder itself may not exist yet (it is created when written).
+  for (const auto& name : folderFiles) {
+    const std::string file = (std::filesystem::path(folder) / name).string();
+    sketchanim::refuseInputOverwrite(file, false);
+    sketchanim::refuseSpecialFile(file);
+  }
+}
+
 void Context::endProgress() {
   if (progressOpen_) {
     std::fputc('\n', stderr);
@@ -78,10 +105,44 @@ void Context::warn(const std::string& message) {
   std::fprintf(stderr, "warning: %s\n", message.c_str());
 }
 
+namespace {
+
+/// SIGINT, SIGTERM and SIGHUP: blocked in every thread from the start of
+/// main (threads inherit the mask), so one thread takes them with sigwait.
+sigset_t interruptSignals() {
+  sigset_t s;
+  sigemptyset(&s);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&s, sig);
+  return s;
+}
+
+/// An interrupted command stops its children (ffmpeg), removes every
+/// temporary output, says so in one line and exits 128 + the signal's number
+/// (130 for Ctrl-C, 143 for SIGTERM). Finished outputs stay.
+void startInterruptThread() {
+  std::thread([] {
+    const sigset_t s = interruptSignals();
+    int sig = 0;
+    while (sigwait(&s, &sig) != 0) {
+    }
+    sketchanim::abandonRun();
+    const char* name = sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP";
+    std::fprintf(stderr, "\nerror: interrupted (%s); temporary outputs removed\n", name);
+    std::fflush(stderr);
+    ::_exit(128 + sig);
+  }).detach();
+}
+
+}  // namespace
+
 }  // namespace sketchanim::app
 
 int main(int argc, char** argv) {
   using namespace sketchanim::app;
+  {
+    const sigset_t s = interruptSignals();
+    pthread_sigmask(SIG_BLOCK, &s, nullptr);
+  }
   cv::setNumThreads(2);
   Context ctx;
   ctx.stderrIsTty = ::isatty(STDERR_FILENO) != 0;
@@ -143,6 +204,8 @@ int main(int argc, char** argv) {
   il.maxPixels = static_cast<long long>(megapixels * (1 << 20));
   for (auto& [sub, action] : actions) {
     if (!sub->parsed()) continue;
+    // serve takes the same signals itself to stop its server and its jobs.
+    if (sub->get_name() != "serve") startInterruptThread();
     try {
       int code = action();
       ctx.endProgress();

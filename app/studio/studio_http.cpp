@@ -10,6 +10,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "sketchanim/core/json_input.h"
 #include "sketchanim/core/stage.h"
 #include "studio/studio_sniff.h"
 #include "studio/studio_state.h"
@@ -144,6 +145,8 @@ json parseJsonBody(const Body& b, const HttpOptions& o, bool emptyIsObject) {
     if (emptyIsObject) return json::object();
     throw ApiError(400, "the request needs a JSON body");
   }
+  if (const std::string p = jsonNestingProblem(b.data); !p.empty())
+    throw ApiError(400, "the body is not valid JSON: " + p);
   try {
     return json::parse(b.data);
   } catch (const json::exception& e) {

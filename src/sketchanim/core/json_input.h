@@ -1,9 +1,40 @@
-// Internal: parsing a JSON input file with errors that name the file.
+// Parsing a JSON input with errors that name the file, its nesting bounded.
 #pragma once
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "sketchanim/core/error.h"
+
+namespace sketchanim {
+
+/// The deepest nesting of arrays and objects a JSON input may have. Our
+/// files nest 4 levels at most; the bound keeps every recursive walk of a
+/// document (printing, comparing, destroying) shallow whatever comes in.
+inline constexpr int kMaxJsonDepth = 64;
+
+/// "" when text nests arrays/objects at most maxDepth deep, else the problem
+/// ("nested deeper than 64 levels"). One linear scan that skips strings, run
+/// before any parser sees the text.
+inline std::string jsonNestingProblem(const std::string& text, int maxDepth = kMaxJsonDepth) {
+  int depth = 0;
+  bool inString = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (inString) {
+      if (c == '\\') ++i;
+      else if (c == '"') inString = false;
+    } else if (c == '"') {
+      inString = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > maxDepth) return "nested deeper than " + std::to_string(maxDepth) + " levels";
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return "";
+}
+
+}  // namespace sketchanim
 
 namespace sketchanim::detail {
 
@@ -11,6 +42,7 @@ namespace sketchanim::detail {
 /// an InputError thrown by fromJson becomes InputError("<source>: <problem>").
 template <typename FromJson>
 auto parseJsonInput(const std::string& text, const std::string& source, FromJson fromJson) {
+  if (const std::string p = jsonNestingProblem(text); !p.empty()) throw inputError(source, "not valid JSON (" + p + ")");
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(text);

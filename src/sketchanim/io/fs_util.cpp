@@ -4,7 +4,6 @@
 
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -12,6 +11,7 @@
 #include <sstream>
 
 #include "sketchanim/core/error.h"
+#include "sketchanim/io/run_guard.h"
 
 namespace sketchanim {
 namespace fs = std::filesystem;
@@ -32,20 +32,11 @@ std::string readTextFile(const std::string& path, std::size_t maxBytes) {
   return ss.str();
 }
 
-bool samePath(const fs::path& a, const fs::path& b) {
-  std::error_code ec;
-  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
-  return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec);
-}
-
-namespace {
-// "dir/frames/" names the folder "dir/frames".
-fs::path withoutTrailingSlash(const std::string& path) {
+std::string withoutTrailingSlash(const std::string& path) {
   fs::path p(path);
   while (p.filename().empty() && p.has_parent_path() && p.parent_path() != p) p = p.parent_path();
-  return p;
+  return p.string();
 }
-}  // namespace
 
 void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs) {
   if (out.empty()) throw InputError("output path is empty");
@@ -53,7 +44,9 @@ void checkOutputPath(const std::string& out, const std::vector<std::string>& inp
     if (!in.empty() && samePath(out, in))
       throw inputError(out, "output would overwrite the input " + in + "; choose another name");
   }
-  fs::path parent = withoutTrailingSlash(out).parent_path();
+  refuseInputOverwrite(out, false);
+  refuseSpecialFile(out);
+  fs::path parent = fs::path(withoutTrailingSlash(out)).parent_path();
   std::error_code ec;
   if (!parent.empty() && !fs::is_directory(parent, ec)) {
     if (fs::exists(parent, ec))
@@ -62,29 +55,19 @@ void checkOutputPath(const std::string& out, const std::vector<std::string>& inp
   }
 }
 
-namespace {
-std::atomic<int> tempCounter{0};
-}
-
-AtomicOutput::AtomicOutput(std::string finalPath) : final_(withoutTrailingSlash(finalPath).string()) {
-  fs::path p(final_);
-  std::string name = "." + p.stem().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                     std::to_string(tempCounter++) + p.extension().string();
-  temp_ = (p.parent_path() / name).string();
+AtomicOutput::AtomicOutput(std::string finalPath, OutputKind kind)
+    : final_(withoutTrailingSlash(finalPath)), kind_(kind) {
+  refuseInputOverwrite(final_, kind == OutputKind::Folder);
+  refuseSpecialFile(final_);
+  temp_ = createTemporary(final_, kind == OutputKind::Folder);
 }
 
 AtomicOutput::~AtomicOutput() {
-  if (!committed_) {
-    std::error_code ec;
-    fs::remove_all(temp_, ec);
-  }
+  if (!committed_) discardTemporary(temp_);
 }
 
 void AtomicOutput::commit() {
-  std::error_code ec;
-  if (fs::is_directory(final_, ec) && fs::is_directory(temp_, ec)) fs::remove_all(final_, ec);
-  fs::rename(temp_, final_, ec);
-  if (ec) throw inputError(final_, "cannot rename the finished output into place: " + ec.message());
+  commitTemporary(temp_, final_, kind_ == OutputKind::Folder);
   committed_ = true;
 }
 

@@ -14,22 +14,28 @@ namespace sketchanim {
 /// a directory, unreadable, or larger than maxBytes.
 std::string readTextFile(const std::string& path, std::size_t maxBytes = 256u << 20);
 
-/// True when a and b name the same existing file (or the same path text).
-bool samePath(const std::filesystem::path& a, const std::filesystem::path& b);
+/// "dir/frames/" -> "dir/frames": the name a trailing slash gives a folder.
+std::string withoutTrailingSlash(const std::string& path);
 
-/// Throws InputError("<out>: output would overwrite input ...") when out is
-/// one of inputs, and InputError when out's folder does not exist.
-void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs);
+/// The early check of an output path, before any work: throws
+/// InputError("<out>: output would overwrite the input ...") when out names
+/// one of inputs or a protected input (run_guard.h) however spelled, when out
+/// is a device, FIFO or socket, and when out's folder does not exist.
+void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs = {});
 
 /// An output file written under a temporary name beside its final name and
 /// renamed onto it by commit(). If commit() is never called (an exception, a
-/// failed write), the destructor removes the temporary file, so no partial
-/// output ever stands under the final name.
+/// failed write), the destructor removes the temporary, so no partial output
+/// ever stands under the final name; an interrupted run removes it too
+/// (run_guard.h). The final name is checked first: never a protected input
+/// (for a folder, never one holding an input), never a device or FIFO.
+enum class OutputKind { File, Folder };
 class AtomicOutput {
  public:
-  /// Picks the temporary name "<dir>/.<name>.tmp-<pid>-<n><ext>" (keeping the
-  /// extension so encoders that look at it still work).
-  explicit AtomicOutput(std::string finalPath);
+  /// Creates the temporary "<dir>/.<name>.tmp-<pid>-<n><ext>" (keeping the
+  /// extension so encoders that look at it still work): an empty file, or
+  /// an empty folder for OutputKind::Folder, that did not exist before.
+  explicit AtomicOutput(std::string finalPath, OutputKind kind = OutputKind::File);
   ~AtomicOutput();
   AtomicOutput(const AtomicOutput&) = delete;
   AtomicOutput& operator=(const AtomicOutput&) = delete;
@@ -42,6 +48,7 @@ class AtomicOutput {
  private:
   std::string final_;
   std::string temp_;
+  OutputKind kind_;
   bool committed_ = false;
 };
 

@@ -24,6 +24,7 @@
 
 #include "sketchanim/core/error.h"
 #include "sketchanim/io/fs_util.h"
+#include "sketchanim/io/run_guard.h"
 #include "sketchanim/io/gif.h"
 #include "sketchanim/io/image_io.h"
 
@@ -419,7 +420,24 @@ class FfmpegProcess {
     posix_spawn_file_actions_adddup2(&actions, sv[1], 0);
     posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
     posix_spawn_file_actions_adddup2(&actions, fileno(log_), 2);
-    int rc = posix_spawn(&pid_, exe.c_str(), &actions, nullptr, argv.data(), environ);
+    // ffmpeg starts with no signal blocked and the default dispositions (the
+    // CLI blocks SIGINT/SIGTERM/SIGHUP for its interrupt thread), and is
+    // registered so an interrupted run stops it (run_guard.h).
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    sigset_t none, defaults;
+    sigemptyset(&none);
+    sigemptyset(&defaults);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGPIPE}) sigaddset(&defaults, sig);
+    posix_spawnattr_setsigmask(&attr, &none);
+    posix_spawnattr_setsigdefault(&attr, &defaults);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+    int rc = 0;
+    spawnRegisteredChild([&]() -> pid_t {
+      rc = posix_spawn(&pid_, exe.c_str(), &actions, &attr, argv.data(), environ);
+      return rc == 0 ? pid_ : -1;
+    });
+    posix_spawnattr_destroy(&attr);
     posix_spawn_file_actions_destroy(&actions);
     ::close(sv[1]);
     if (rc != 0) {
@@ -436,6 +454,7 @@ class FfmpegProcess {
       ::kill(pid_, SIGKILL);
       int status = 0;
       ::waitpid(pid_, &status, 0);
+      unregisterChild(pid_);
     }
     if (log_) std::fclose(log_);
   }
@@ -481,6 +500,7 @@ class FfmpegProcess {
     if (pid_ > 0) {
       while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
       }
+      unregisterChild(pid_);
       pid_ = -1;
     }
     return status;
@@ -545,9 +565,7 @@ struct VideoWriter::Impl {
                                        "); choose a new or empty folder for the PNG frames");
         }
       }
-      out = std::make_unique<AtomicOutput>(path);
-      fs::create_directory(out->tempPath(), ec);
-      if (ec) throw inputError(path, "cannot create the folder: " + ec.message());
+      out = std::make_unique<AtomicOutput>(path, OutputKind::Folder);
       return;
     }
     out = std::make_unique<AtomicOutput>(path);
