@@ -23,6 +23,7 @@
 #include <numeric>
 #include <queue>
 #include <random>
+#include <set>
 #include <unordered_map>
 
 namespace sketchanim {
@@ -162,6 +163,33 @@ class PointGrid {
         }
     return false;
   }
+  /// Whether a point for which accept(p) holds lies closer than r to segment [a, b].
+  template <class Accept>
+  bool anyNearSegment(P2 a, P2 b, double r, Accept accept) const {
+    int x0 = cx(std::min(a.x, b.x) - r), x1 = cx(std::max(a.x, b.x) + r);
+    int y0 = cy(std::min(a.y, b.y) - r), y1 = cy(std::max(a.y, b.y) + r);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        for (int i : cells_[index(x, y)]) {
+          double t = 0;
+          if (dist2PointSegment(pts_[i], a, b, &t) < r * r && accept(pts_[i])) return true;
+        }
+    return false;
+  }
+  /// The index (in order of add) of the point nearest to p closer than r, or -1.
+  int nearestWithin(P2 p, double r) const {
+    int x0 = cx(p.x - r), x1 = cx(p.x + r), y0 = cy(p.y - r), y1 = cy(p.y + r);
+    const double r2 = r * r;
+    double best2 = r2;
+    int best = -1;
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        for (int i : cells_[index(x, y)]) {
+          double dx = pts_[i].x - p.x, dy = pts_[i].y - p.y, d2 = dx * dx + dy * dy;
+          if (d2 < r2 && (best < 0 || d2 < best2 || (d2 == best2 && i < best))) best2 = d2, best = i;
+        }
+    return best;
+  }
   const std::vector<P2>& points() const { return pts_; }
 
  private:
@@ -261,6 +289,10 @@ constexpr double kRefineMaxEdge = 2.0;       // longest triangle edge after refi
 constexpr double kSnapDistance = 1e-3;       // a joint this near the boundary (or outside it) is spliced into it
 constexpr double kMaxOutside = 2.0;          // a joint farther outside is an error
 constexpr double kSliverDeg = 5.0;           // smaller angles are said (they can stretch when animated)
+constexpr double kMergeDistance = 1e-5;      // a joint this near an earlier one shares its vertex
+constexpr double kMinSeparation = 0.05;      // a bone link nearer than this to another mesh point is left free
+constexpr double kMaxRefineStepsPerCell = 4.0;    // refinement bound per spacing^2 of area (a few per cell is usual)
+constexpr double kMaxRefineStepsPerPoint = 4.0;   // and per point inserted before it
 
 // The first problem of the input, or "".
 std::string inputProblem(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton) {
@@ -300,10 +332,65 @@ double meshSpacing(const std::vector<P2>& poly, const MeshOptions& opt) {
 
 P2 jointAt(const Skeleton& s, int j) { return {s.joints(j, 0), s.joints(j, 1)}; }
 
+// The box of the boundary and the joints.
+struct Box {
+  double minX, minY, maxX, maxY;
+};
+
+// The box of the boundary and the joints.
+Box bounds(const std::vector<P2>& poly, const Skeleton& skeleton) {
+  Box b{poly[0].x, poly[0].y, poly[0].x, poly[0].y};
+  for (auto& p : poly) {
+    b.minX = std::min(b.minX, p.x), b.maxX = std::max(b.maxX, p.x);
+    b.minY = std::min(b.minY, p.y), b.maxY = std::max(b.maxY, p.y);
+  }
+  for (int j = 0; j < skeleton.jointCount(); ++j) {
+    b.minX = std::min(b.minX, skeleton.joints(j, 0)), b.maxX = std::max(b.maxX, skeleton.joints(j, 0));
+    b.minY = std::min(b.minY, skeleton.joints(j, 1)), b.maxY = std::max(b.maxY, skeleton.joints(j, 1));
+  }
+  return b;
+}
+
+// The joints the mesh is built on: a joint closer than `distance` to an
+// earlier joint that keeps its own place is moved onto it (so both share one
+// mesh vertex; points closer than rounding make the refinement fail). Greedy
+// in joint order, not transitive: every joint moves by less than `distance`.
+struct PlacedJoints {
+  Skeleton skeleton;            ///< the input with merged joints moved
+  std::vector<int> keptAs;      ///< #J: the joint whose place each joint takes (itself when kept)
+  int merged = 0;               ///< joints moved
+  double largestMove = 0;       ///< the farthest a joint was moved (pixels)
+};
+
+PlacedJoints placeJoints(const Skeleton& skeleton, const Box& box, double cell, double distance) {
+  PlacedJoints out{skeleton, {}, 0, 0.0};
+  const int nj = skeleton.jointCount();
+  out.keptAs.resize(nj);
+  PointGrid kept(box.minX, box.minY, box.maxX, box.maxY, cell);
+  std::vector<int> keptJoint;
+  for (int j = 0; j < nj; ++j) {
+    const P2 p = jointAt(skeleton, j);
+    const int near = kept.nearestWithin(p, distance);
+    if (near < 0) {
+      kept.add(p);
+      keptJoint.push_back(j);
+      out.keptAs[j] = j;
+      continue;
+    }
+    const int k = keptJoint[near];
+    out.keptAs[j] = k;
+    out.skeleton.joints.row(j) = skeleton.joints.row(k);
+    out.largestMove = std::max(out.largestMove, std::hypot(p.x - skeleton.joints(k, 0), p.y - skeleton.joints(k, 1)));
+    ++out.merged;
+  }
+  return out;
+}
+
 // Joints outside (or on) the boundary are spliced into their nearest edge
 // (reusing a boundary vertex a joint is close to), so that each is a vertex
 // of the mesh. Returns the error for a joint far outside, or "".
-std::string spliceJoints(std::vector<P2>& poly, const Skeleton& skeleton, double r, int& snapped) {
+std::string spliceJoints(std::vector<P2>& poly, const PlacedJoints& placed, double r, int& snapped) {
+  const Skeleton& skeleton = placed.skeleton;
   PolygonIndex index(poly, r);
   struct Splice {
     int seg;
@@ -313,6 +400,7 @@ std::string spliceJoints(std::vector<P2>& poly, const Skeleton& skeleton, double
   std::vector<Splice> splices;
   std::vector<int> replaceVertex(poly.size(), -1);
   for (int j = 0; j < skeleton.jointCount(); ++j) {
+    if (placed.keptAs[j] != j) continue;  // at a joint already placed
     P2 p = jointAt(skeleton, j);
     int seg = -1;
     double t = 0;
@@ -346,24 +434,6 @@ std::string spliceJoints(std::vector<P2>& poly, const Skeleton& skeleton, double
   }
   poly.swap(out);
   return "";
-}
-
-struct Box {
-  double minX, minY, maxX, maxY;
-};
-
-// The box of the boundary and the joints.
-Box bounds(const std::vector<P2>& poly, const Skeleton& skeleton) {
-  Box b{poly[0].x, poly[0].y, poly[0].x, poly[0].y};
-  for (auto& p : poly) {
-    b.minX = std::min(b.minX, p.x), b.maxX = std::max(b.maxX, p.x);
-    b.minY = std::min(b.minY, p.y), b.maxY = std::max(b.maxY, p.y);
-  }
-  for (int j = 0; j < skeleton.jointCount(); ++j) {
-    b.minX = std::min(b.minX, skeleton.joints(j, 0)), b.maxX = std::max(b.maxX, skeleton.joints(j, 0));
-    b.minY = std::min(b.minY, skeleton.joints(j, 1)), b.maxY = std::max(b.maxY, skeleton.joints(j, 1));
-  }
-  return b;
 }
 
 // Samples along the bones that are inside and clear of the boundary and of
@@ -492,12 +562,22 @@ SkeletonVertices insertPoints(CDT& cdt, const std::vector<P2>& poly, const Skele
   return out;
 }
 
-// Bones as constrained edges: every link of a bone chain that stays inside
-// the polygon and crosses no other link (bones drawn across each other would
-// need new vertices at the crossing; those links are left free). Returns the
-// number inserted.
-int insertBoneConstraints(CDT& cdt, const std::vector<P2>& poly, const Skeleton& skeleton, const BoneSamples& bones,
-                          const SkeletonVertices& vertices) {
+// Which bone links become constrained edges: those that cross no boundary
+// edge and no other link (bones drawn across each other would need new
+// vertices at the crossing) and that keep `separation` from every other mesh
+// point (boundary vertices, joints, bone samples) and, at an end inside the
+// shape, from the boundary. Constraints nearer than that to a point or to
+// each other make the Delaunay refinement grade down to the gap (without
+// end as it closes, and within rounding its insertions fail); the links
+// left out are still chains of vertices, only not constrained.
+struct LinkChoice {
+  std::vector<char> keep;
+  int tooNear = 0;  ///< links left out for the separation
+};
+
+LinkChoice chooseLinks(const std::vector<P2>& poly, const PolygonIndex& index, const Skeleton& skeleton,
+                       const BoneSamples& bones, const SkeletonVertices& vertices, const Box& box, double r,
+                       double separation) {
   auto pointOf = [&](int id) { return id < 0 ? jointAt(skeleton, -1 - id) : bones.points[id]; };
   auto handleOf = [&](int id) { return id < 0 ? vertices.joints[-1 - id] : vertices.boneSamples[id]; };
   auto orient = [](P2 a, P2 b, P2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); };
@@ -505,34 +585,67 @@ int insertBoneConstraints(CDT& cdt, const std::vector<P2>& poly, const Skeleton&
     double d1 = orient(a, b, c), d2 = orient(a, b, d), d3 = orient(c, d, a), d4 = orient(c, d, b);
     return ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
   };
+  PointGrid points(box.minX, box.minY, box.maxX, box.maxY, r);
+  std::set<std::pair<double, double>> onBoundary;
+  for (const P2& p : poly) points.add(p), onBoundary.insert({p.x, p.y});
+  for (int j = 0; j < skeleton.jointCount(); ++j) points.add(jointAt(skeleton, j));
+  for (const P2& p : bones.points) points.add(p);
+  auto same = [](P2 a, P2 b) { return a.x == b.x && a.y == b.y; };
+  auto tooNear = [&](P2 a, P2 b) {
+    for (P2 e : {a, b})
+      if (!onBoundary.count({e.x, e.y}) && index.distance(e, separation) < separation) return true;
+    return points.anyNearSegment(a, b, separation, [&](P2 p) { return !same(p, a) && !same(p, b); });
+  };
   const auto& links = bones.links;
   const size_t nl = links.size();
-  std::vector<char> keep(nl, 1);
+  LinkChoice out;
+  out.keep.assign(nl, 1);
   for (size_t i = 0; i < nl; ++i) {
     P2 a = pointOf(links[i].first), b = pointOf(links[i].second);
-    if (handleOf(links[i].first) == handleOf(links[i].second)) keep[i] = 0;
-    for (size_t e = 0; keep[i] && e < poly.size(); ++e)
-      if (properCross(a, b, poly[e], poly[(e + 1) % poly.size()])) keep[i] = 0;
-    for (size_t k = 0; keep[i] && k < nl; ++k)
-      if (k != i && properCross(a, b, pointOf(links[k].first), pointOf(links[k].second))) keep[i] = 0;
+    char& keep = out.keep[i];
+    if (handleOf(links[i].first) == handleOf(links[i].second)) keep = 0;
+    for (size_t e = 0; keep && e < poly.size(); ++e)
+      if (properCross(a, b, poly[e], poly[(e + 1) % poly.size()])) keep = 0;
+    for (size_t k = 0; keep && k < nl; ++k)
+      if (k != i && properCross(a, b, pointOf(links[k].first), pointOf(links[k].second))) keep = 0;
+    if (keep && tooNear(a, b)) keep = 0, ++out.tooNear;
   }
+  return out;
+}
+
+// The chosen links inserted as constrained edges; the number inserted.
+int insertBoneConstraints(CDT& cdt, const BoneSamples& bones, const SkeletonVertices& vertices,
+                          const LinkChoice& choice) {
+  auto handleOf = [&](int id) { return id < 0 ? vertices.joints[-1 - id] : vertices.boneSamples[id]; };
   int inserted = 0;
-  for (size_t i = 0; i < nl; ++i)
-    if (keep[i]) {
-      cdt.insert_constraint(handleOf(links[i].first), handleOf(links[i].second));
+  for (size_t i = 0; i < bones.links.size(); ++i)
+    if (choice.keep[i]) {
+      cdt.insert_constraint(handleOf(bones.links[i].first), handleOf(bones.links[i].second));
       ++inserted;
     }
   return inserted;
 }
 
-// Delaunay refinement (CGAL's Delaunay_mesher_2) of the faces inside; the
-// number of Steiner points it added.
-int refineMesh(CDT& cdt, const PolygonIndex& index, double r) {
+// At most this many refinement steps: kMaxRefineStepsPerCell for every
+// spacing^2 of the shape's area, and kMaxRefineStepsPerPoint for every point
+// inserted before the refinement (each step inserts at most one point).
+long refineStepBound(double area, double r, size_t points) {
+  const double bound = kMaxRefineStepsPerCell * area / (r * r) + kMaxRefineStepsPerPoint * static_cast<double>(points);
+  return static_cast<long>(std::min(bound, 1e9));
+}
+
+// Delaunay refinement (CGAL's Delaunay_mesher_2) of the faces inside, one
+// step at a time (try_one_step_refine_mesh: the same steps as refine_mesh)
+// and at most maxSteps of them. The number of Steiner points it added, or -1
+// when it stopped at the bound.
+int refineMesh(CDT& cdt, const PolygonIndex& index, double r, long maxSteps) {
   size_t before = cdt.number_of_vertices();
   Mesher mesher(cdt);
   mesher.set_criteria(Criteria(kRefineShapeBound, kRefineMaxEdge * r));
   mesher.init(true);
-  mesher.refine_mesh();
+  long steps = 0;
+  while (mesher.try_one_step_refine_mesh())
+    if (++steps >= maxSteps) return -1;
   const int steiner = static_cast<int>(cdt.number_of_vertices() - before);
   markDomain(cdt, index, 1e-7 * r);
   return steiner;
@@ -605,7 +718,7 @@ std::string traceBoundaryLoop(Mesh& m) {
 }
 
 // The quality figures of res.mesh and the warnings about them.
-void measureQuality(MeshResult& res, int clippedBoneSamples) {
+void measureQuality(MeshResult& res, int clippedBoneSamples, double largestMerge, double separation) {
   const Mesh& m = res.mesh;
   Eigen::VectorXd angles = triangleMinAngles(m.V, m.F);
   res.minAngleDeg = angles.minCoeff();
@@ -619,6 +732,19 @@ void measureQuality(MeshResult& res, int clippedBoneSamples) {
     res.message += (res.status == MeshResult::Status::Warning ? "; " : "") + message;
     res.status = MeshResult::Status::Warning;
   };
+  if (res.mergedJoints > 0) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%d joint%s within %.2g px of another joint meshed at that joint's vertex",
+                  res.mergedJoints, res.mergedJoints == 1 ? "" : "s", largestMerge);
+    warn(buf);
+  }
+  if (res.looseLinks > 0) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "%d bone segment%s passing within %.2g px of another joint, bone or the outline left unconstrained",
+                  res.looseLinks, res.looseLinks == 1 ? "" : "s", separation);
+    warn(buf);
+  }
   if (clippedBoneSamples > 0)
     warn(std::to_string(clippedBoneSamples) + " bone samples outside or too near the boundary were dropped");
   // Slivers only where the outline forces them (a spike or a hairline
@@ -658,29 +784,41 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
   if (!(r > 0) || !std::isfinite(r)) return fail("mesh spacing is not positive");
   const double clearance = kBoundaryClearance * r;
   res.spacing = r;
-  if (const std::string p = spliceJoints(poly, skeleton, r, res.snappedJoints); !p.empty()) return fail(p);
+  const PlacedJoints placed = placeJoints(skeleton, bounds(poly, skeleton), r, kMergeDistance * r);
+  const Skeleton& joints = placed.skeleton;
+  res.mergedJoints = placed.merged;
+  if (const std::string p = spliceJoints(poly, placed, r, res.snappedJoints); !p.empty()) return fail(p);
 
   const PolygonIndex index(poly, r);
-  const Box box = bounds(poly, skeleton);
+  const Box box = bounds(poly, joints);
   PointGrid grid(box.minX, box.minY, box.maxX, box.maxY, r);
-  for (int j = 0; j < skeleton.jointCount(); ++j) grid.add(jointAt(skeleton, j));
-  const BoneSamples bones = sampleBones(skeleton, index, box, kBoneSpacing * r, clearance, grid);
+  for (int j = 0; j < joints.jointCount(); ++j) grid.add(jointAt(joints, j));
+  const BoneSamples bones = sampleBones(joints, index, box, kBoneSpacing * r, clearance, grid);
   res.boneSamples = static_cast<int>(bones.points.size());
   const std::vector<P2> samples = poissonSamples(index, box, r, clearance, opt.seed, grid);
   res.interiorSamples = static_cast<int>(samples.size());
 
   CDT cdt;
-  const SkeletonVertices vertices = insertPoints(cdt, poly, skeleton, bones.points, samples);
-  res.boneConstraints = insertBoneConstraints(cdt, poly, skeleton, bones, vertices);
+  const SkeletonVertices vertices = insertPoints(cdt, poly, joints, bones.points, samples);
+  const LinkChoice links = chooseLinks(poly, index, joints, bones, vertices, box, r, kMinSeparation * r);
+  res.looseLinks = links.tooNear;
+  res.boneConstraints = insertBoneConstraints(cdt, bones, vertices, links);
   markDomain(cdt, index, 1e-7 * r);
-  if (opt.refine) res.steinerPoints = refineMesh(cdt, index, r);
+  if (opt.refine) {
+    const long maxSteps = refineStepBound(signedArea(boundary), r, cdt.number_of_vertices());
+    res.steinerPoints = refineMesh(cdt, index, r, maxSteps);
+    if (res.steinerPoints < 0)
+      return fail("mesh refinement stopped after " + std::to_string(maxSteps) +
+                  " steps: the outline or the skeleton has details far finer than the mesh spacing (" +
+                  std::to_string(r) + " px)");
+  }
 
   if (const std::string p = extractMesh(cdt, vertices.joints, res.mesh); !p.empty()) return fail(p);
   if (const std::string w = traceBoundaryLoop(res.mesh); !w.empty()) {
     res.status = MeshResult::Status::Warning;
     res.message = w;
   }
-  measureQuality(res, bones.clipped);
+  measureQuality(res, bones.clipped, placed.largestMove, kMinSeparation * r);
   return res;
 }
 

@@ -50,7 +50,8 @@ struct MeshOptions {
 struct Mesh {
   Eigen::MatrixX2d V;               ///< #V by 2 vertex positions (x, y), pixels
   Eigen::MatrixX3i F;               ///< #F by 3 triangles, positive signed area
-  std::vector<int> jointVertex;     ///< #J: the vertex exactly at each joint
+  std::vector<int> jointVertex;     ///< #J: the vertex exactly at each joint (at the joint it was
+                                    ///< merged with, for MeshResult::mergedJoints)
   Eigen::VectorXi boundaryLoop;     ///< #L vertices of the outer boundary in polygon order
                                     ///< (positive orientation)
 };
@@ -70,15 +71,23 @@ struct MeshResult {
   int steinerPoints = 0;     ///< vertices added by the refinement
   int snappedJoints = 0;     ///< joints spliced into the boundary
   int boneConstraints = 0;   ///< bone segments inserted as constrained edges
+  int mergedJoints = 0;      ///< joints meshed at a nearer-than-rounding earlier joint's vertex
+  int looseLinks = 0;        ///< bone segments left unconstrained for passing too near other mesh points
 };
 
 /// Triangulates the inside of `boundary` (#P by 2, simple, positive shoelace
 /// area, closed implicitly) with `skeleton`'s joints (#J) and bones as
 /// vertices. A joint on the boundary or outside it (up to twice the spacing)
 /// is spliced into the nearest boundary edge, so that it is still a mesh
-/// vertex. Throws nothing for bad geometry: returns status Error with a
-/// message (fewer than 3 points, non-finite values, zero area, a joint
-/// farther outside). Status Warning when some bone samples were clipped.
+/// vertex. Inputs finer than the mesh can hold are repaired: a joint closer
+/// than 1e-5 spacings to an earlier joint is meshed at that joint's vertex,
+/// and a bone segment passing closer than 0.05 spacings to another mesh point
+/// (or, at an end, to the boundary) is left unconstrained, each with a
+/// warning. The refinement is bounded (4 steps per spacing^2 of area and per
+/// inserted point). Throws nothing for bad geometry: returns status Error with
+/// a message (fewer than 3 points, non-finite values, zero area, a joint
+/// farther outside, the refinement bound reached). Status Warning when some
+/// bone samples were clipped or an input was repaired.
 /// Throws std::invalid_argument when options.check() does.
 MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
                      const MeshOptions& options = {});

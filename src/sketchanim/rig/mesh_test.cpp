@@ -239,6 +239,138 @@ TEST(Mesh, FarOutsideJointAndBadPolygonsAreErrors) {
   EXPECT_EQ(buildMesh(two, ok).status, MeshResult::Status::Error);
 }
 
+// A mesh that is usable whatever the input: indices in range, finite
+// vertices, positive triangles, every joint at a vertex within the merge
+// distance (1e-5 spacings).
+void expectConsistentMesh(const MeshResult& r, const Skeleton& s) {
+  ASSERT_NE(r.status, MeshResult::Status::Error) << r.message;
+  const Mesh& m = r.mesh;
+  ASSERT_GT(m.F.rows(), 0);
+  EXPECT_TRUE(m.V.allFinite());
+  ASSERT_GE(m.F.minCoeff(), 0);
+  ASSERT_LT(m.F.maxCoeff(), m.V.rows());
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    Eigen::Vector2d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    EXPECT_GT((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x(), 0) << "triangle " << f;
+  }
+  ASSERT_EQ(static_cast<int>(m.jointVertex.size()), s.jointCount());
+  for (int j = 0; j < s.jointCount(); ++j) {
+    ASSERT_GE(m.jointVertex[j], 0);
+    ASSERT_LT(m.jointVertex[j], m.V.rows());
+    EXPECT_LE((m.V.row(m.jointVertex[j]) - s.joints.row(j)).norm(), 1e-5 * r.spacing) << "joint " << j;
+  }
+}
+
+// The skeleton in the square: joints 0 and 2 `d` apart, joined
+// through joint 1 only, so bones 0-1 and 1-2 nearly overlap.
+Skeleton nearCoincidentChain(double d) {
+  return makeSkeleton({{40, 50}, {60, 75}, {40, 50 + d}, {65, 90}}, {{0, 1}, {1, 2}, {2, 3}});
+}
+
+TEST(Mesh, NearCoincidentJointsShareAVertexWithAWarning) {
+  for (double d : {0.0, 1e-12, 1e-9, 1e-6, 2e-5}) {
+    SCOPED_TRACE(d);
+    const Skeleton s = nearCoincidentChain(d);
+    MeshResult r = buildMesh(square(), s);
+    expectConsistentMesh(r, s);
+    EXPECT_EQ(r.status, MeshResult::Status::Warning);
+    EXPECT_EQ(r.mergedJoints, 1);
+    EXPECT_NE(r.message.find("meshed at that joint's vertex"), std::string::npos) << r.message;
+    EXPECT_EQ(r.mesh.jointVertex[2], r.mesh.jointVertex[0]);
+    EXPECT_LT(r.steinerPoints, 2000);
+  }
+}
+
+TEST(Mesh, BonesNearlyTouchingAreLeftUnconstrained) {
+  // Closer than the separation (0.05 spacings = 0.175 px here) but farther
+  // than the merge distance: each finishes with a small refinement.
+  for (double d : {1e-4, 1e-3, 1e-2, 0.1}) {
+    SCOPED_TRACE(d);
+    const std::vector<Skeleton> cases = {
+        nearCoincidentChain(d),
+        // Two bones from one joint at an angle of d / 50 radians.
+        makeSkeleton({{20, 50}, {70, 50}, {70, 50 + d}}, {{0, 1}, {0, 2}}),
+        // Parallel overlapping bones d apart.
+        makeSkeleton({{20, 40}, {70, 40}, {45, 40 + d}, {85, 40 + d}}, {{0, 1}, {2, 3}}),
+        // A joint d from the middle of a bone, on a bone sample and between two.
+        makeSkeleton({{20, 50}, {80, 50}, {50, 50 + d}, {50, 80}}, {{0, 1}, {2, 3}}),
+        makeSkeleton({{20, 50}, {80, 50}, {50.875, 50 + d}, {50, 80}}, {{0, 1}, {2, 3}}),
+        // Joints d from each other along a chain, zig-zagging back.
+        makeSkeleton({{30, 30}, {60, 60}, {30 + d, 30}, {60 + d, 60}, {30, 30 + d}}, {{0, 1}, {1, 2}, {2, 3}, {3, 4}}),
+    };
+    for (size_t c = 0; c < cases.size(); ++c) {
+      SCOPED_TRACE(c);
+      MeshResult r = buildMesh(square(), cases[c]);
+      expectConsistentMesh(r, cases[c]);
+      EXPECT_EQ(r.status, MeshResult::Status::Warning);
+      EXPECT_GE(r.looseLinks, 1) << r.message;
+      EXPECT_LT(r.steinerPoints, 2000);
+      EXPECT_GT(r.minAngleDeg, 10.0);
+    }
+  }
+}
+
+TEST(Mesh, JointsNearTheBoundaryFinish) {
+  // Near a boundary vertex (5, 0) and near an edge, inside and outside, at
+  // distances around the splice distance (1e-3 spacings), with short bones
+  // along the boundary.
+  for (double d : {1e-12, 1e-9, 1e-6, 1e-3, 3.5e-3, 1e-2, 0.1}) {
+    SCOPED_TRACE(d);
+    const std::vector<Skeleton> cases = {
+        makeSkeleton({{5, d}, {50, 50}}, {{0, 1}}),
+        makeSkeleton({{5 + d, -d}, {50, 50}}, {{0, 1}}),
+        makeSkeleton({{30, d}, {31, d}, {50, 50}}, {{0, 1}, {1, 2}}),
+        makeSkeleton({{30, d}, {30, 2 * d}, {50, 50}}, {{0, 1}, {1, 2}}),
+        makeSkeleton({{d, 30}, {d, 31.5}, {50, 50}}, {{0, 1}, {0, 2}}),
+    };
+    for (size_t c = 0; c < cases.size(); ++c) {
+      SCOPED_TRACE(c);
+      MeshResult r = buildMesh(square(), cases[c]);
+      expectConsistentMesh(r, cases[c]);
+      EXPECT_LT(r.steinerPoints, 2000);
+    }
+  }
+}
+
+TEST(Mesh, JointOnABoneWithinRoundingFinishes) {
+  // Joint 2 on bone 0-1 up to rounding, along a 45-degree line (a mapped
+  // skeleton pushed against the outline gives such chains).
+  const Eigen::Vector2d a(56.28734348190727, 57.02642530407653), b(56.09690614404866, 56.83598796621794);
+  for (double t : {0.1, 0.3154, 0.5, 0.77}) {
+    SCOPED_TRACE(t);
+    const Eigen::Vector2d p = b + t * (a - b);
+    const Skeleton s = makeSkeleton({a, b, p, {20, 80}}, {{0, 1}, {2, 3}});
+    MeshResult r = buildMesh(square(), s);
+    expectConsistentMesh(r, s);
+  }
+}
+
+// A chain of n joints on an Archimedean spiral of `turns` turns around
+// (50, 50); joints past radius `clamp` are pulled onto that circle, so the
+// outer ones crowd (what the mapping does to joints outside the sketch).
+Skeleton spiralChain(int n, double turns, double clamp) {
+  std::vector<Eigen::Vector2d> joints;
+  std::vector<std::pair<int, int>> bones;
+  for (int i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i) / (n - 1), angle = 2 * M_PI * turns * t, radius = 1 + 47 * t;
+    const Eigen::Vector2d dir(std::cos(angle), std::sin(angle));
+    joints.push_back(Eigen::Vector2d(50, 50) + std::min(radius, clamp) * dir);
+    if (i > 0) bones.emplace_back(i - 1, i);
+  }
+  return makeSkeleton(joints, bones);
+}
+
+TEST(Mesh, LongSpiralChainsFinish) {
+  for (int n : {700, 999})
+    for (double turns : {3.0, 10.0, 40.0})
+      for (double clamp : {48.0, 30.0}) {
+        SCOPED_TRACE(::testing::Message() << n << " joints, " << turns << " turns, clamped at " << clamp);
+        const Skeleton s = spiralChain(n, turns, clamp);
+        MeshResult r = buildMesh(square(), s);
+        expectConsistentMesh(r, s);
+      }
+}
+
 TEST(MeshOptions, CheckNamesTheFieldAndTheValue) {
   using sketchanim::testing::invalidArgumentMessage;
   EXPECT_EQ(invalidArgumentMessage([] { MeshOptions{}.check(); }), "");
