@@ -2,9 +2,9 @@
 # Included from the top-level CMakeLists.txt when SKETCHANIM_FUZZ is ON, which
 # requires clang and already compiles everything with
 # -fsanitize=fuzzer-no-link,address,undefined. Each target links only the
-# modules it exercises (not the CGAL-heavy rig), so
-#   cmake --build build-fuzz --target fuzz_skeleton fuzz_tracks fuzz_image fuzz_gif fuzz_studio
-# builds in a minute or two. scripts/fuzz.sh builds and runs them.
+# modules it exercises (the mesher's target the CGAL-heavy rig), so
+#   cmake --build build-fuzz --target fuzz_skeleton fuzz_tracks fuzz_image fuzz_gif fuzz_studio fuzz_mesh
+# builds in a few minutes. scripts/fuzz.sh builds and runs them.
 set(SKETCHANIM_FUZZ_TARGETS
     "skeleton:sketchanim_core"
     "tracks:sketchanim_core"
@@ -12,7 +12,10 @@ set(SKETCHANIM_FUZZ_TARGETS
     "gif:sketchanim_io"
     # The studio's API: request handling after routing, without HTTP or child
     # processes (jobs stay queued).
-    "studio:sketchanim_studio")
+    "studio:sketchanim_studio"
+    # The mesher on decoded outlines and skeletons (not a parser: its input
+    # is what a skeleton file and a segmented drawing can hold).
+    "mesh:sketchanim_rig")
 foreach(entry ${SKETCHANIM_FUZZ_TARGETS})
   string(REPLACE ":" ";" parts "${entry}")
   list(GET parts 0 name)

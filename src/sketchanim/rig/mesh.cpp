@@ -112,6 +112,14 @@ class PolygonIndex {
     return std::sqrt(best2);
   }
 
+  /// Calls f(segments) with the segments whose boxes meet each grid cell
+  /// (cells with two or more) while f returns true.
+  template <class F>
+  void forEachCell(F f) const {
+    for (const auto& cell : cells_)
+      if (cell.size() > 1 && !f(cell)) return;
+  }
+
   /// Exact nearest segment (brute force; used for the few joints only).
   double nearest(P2 p, int* seg, double* t) const {
     int n = static_cast<int>(poly_.size());
@@ -291,6 +299,9 @@ constexpr double kMaxOutside = 2.0;          // a joint farther outside is an er
 constexpr double kSliverDeg = 5.0;           // smaller angles are said (they can stretch when animated)
 constexpr double kMergeDistance = 1e-5;      // a joint this near an earlier one shares its vertex
 constexpr double kMinSeparation = 0.05;      // a bone link nearer than this to another mesh point is left free
+constexpr double kMinBoundaryGap = 1e-6;     // boundary edges nearer than this (sharing no vertex) touch
+constexpr double kMaxGridCells = 4e7;        // spacing^2 cells of the bounding box (the sampling grids' size)
+constexpr double kMinRefineSteps = 20000;    // refinement bound for any shape
 constexpr double kMaxRefineStepsPerCell = 4.0;    // refinement bound per spacing^2 of area (a few per cell is usual)
 constexpr double kMaxRefineStepsPerPoint = 4.0;   // and per point inserted before it
 
@@ -349,6 +360,36 @@ Box bounds(const std::vector<P2>& poly, const Skeleton& skeleton) {
     b.minY = std::min(b.minY, skeleton.joints(j, 1)), b.maxY = std::max(b.maxY, skeleton.joints(j, 1));
   }
   return b;
+}
+
+// Whether two edges of the closed polygon that share no vertex cross or come
+// closer than `tolerance`, checked between the edges whose boxes meet a
+// common grid cell of the index (every crossing; a gap narrower than the
+// tolerance across a cell border can pass). Such a boundary is no polygon
+// CGAL can mesh: its constraints would intersect.
+bool touchesItself(const std::vector<P2>& poly, const PolygonIndex& index, double tolerance) {
+  const size_t n = poly.size();
+  auto orient = [](P2 a, P2 b, P2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); };
+  auto near = [&](size_t i, size_t k) {
+    const P2 a = poly[i], b = poly[(i + 1) % n], c = poly[k], d = poly[(k + 1) % n];
+    const double d1 = orient(a, b, c), d2 = orient(a, b, d), d3 = orient(c, d, a), d4 = orient(c, d, b);
+    if (((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0))) return true;
+    double t = 0;
+    const double t2 = tolerance * tolerance;
+    return dist2PointSegment(a, c, d, &t) < t2 || dist2PointSegment(b, c, d, &t) < t2 ||
+           dist2PointSegment(c, a, b, &t) < t2 || dist2PointSegment(d, a, b, &t) < t2;
+  };
+  bool found = false;
+  index.forEachCell([&](const std::vector<int>& edges) {
+    for (size_t x = 0; !found && x < edges.size(); ++x)
+      for (size_t y = x + 1; !found && y < edges.size(); ++y) {
+        const size_t i = edges[x], k = edges[y];
+        const bool adjacent = (i + 1) % n == k || (k + 1) % n == i;
+        if (!adjacent && near(i, k)) found = true;
+      }
+    return !found;
+  });
+  return found;
 }
 
 // The joints the mesh is built on: a joint closer than `distance` to an
@@ -548,6 +589,7 @@ SkeletonVertices insertPoints(CDT& cdt, const std::vector<P2>& poly, const Skele
     auto a = bv[i], b = bv[(i + 1) % bv.size()];
     if (a != b) cdt.insert_constraint(a, b);
   }
+  hint = bv.back()->face();  // inserting the constraints may have removed the face hinted before
   out.joints.resize(skeleton.jointCount());
   for (int j = 0; j < skeleton.jointCount(); ++j) {
     out.joints[j] = cdt.insert(CPoint(skeleton.joints(j, 0), skeleton.joints(j, 1)), hint);
@@ -626,11 +668,13 @@ int insertBoneConstraints(CDT& cdt, const BoneSamples& bones, const SkeletonVert
   return inserted;
 }
 
-// At most this many refinement steps: kMaxRefineStepsPerCell for every
-// spacing^2 of the shape's area, and kMaxRefineStepsPerPoint for every point
-// inserted before the refinement (each step inserts at most one point).
+// At most this many refinement steps: kMinRefineSteps, kMaxRefineStepsPerCell
+// for every spacing^2 of the shape's area and kMaxRefineStepsPerPoint for
+// every point inserted before the refinement (each step inserts at most one
+// point; small shapes with sharp outlines need a few hundred to grade).
 long refineStepBound(double area, double r, size_t points) {
-  const double bound = kMaxRefineStepsPerCell * area / (r * r) + kMaxRefineStepsPerPoint * static_cast<double>(points);
+  const double bound = kMinRefineSteps + kMaxRefineStepsPerCell * area / (r * r) +
+                       kMaxRefineStepsPerPoint * static_cast<double>(points);
   return static_cast<long>(std::min(bound, 1e9));
 }
 
@@ -784,12 +828,18 @@ MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,
   if (!(r > 0) || !std::isfinite(r)) return fail("mesh spacing is not positive");
   const double clearance = kBoundaryClearance * r;
   res.spacing = r;
-  const PlacedJoints placed = placeJoints(skeleton, bounds(poly, skeleton), r, kMergeDistance * r);
+  const Box extent = bounds(poly, skeleton);
+  if ((extent.maxX - extent.minX) / r * ((extent.maxY - extent.minY) / r) > kMaxGridCells)
+    return fail("mesh spacing (" + std::to_string(r) + " px) is too small for the shape's extent");
+  const PlacedJoints placed = placeJoints(skeleton, extent, r, kMergeDistance * r);
   const Skeleton& joints = placed.skeleton;
   res.mergedJoints = placed.merged;
   if (const std::string p = spliceJoints(poly, placed, r, res.snappedJoints); !p.empty()) return fail(p);
 
   const PolygonIndex index(poly, r);
+  if (touchesItself(poly, index, kMinBoundaryGap * r))
+    return fail(res.snappedJoints > 0 ? "boundary crosses or touches itself with the joints outside it spliced in"
+                                      : "boundary crosses or touches itself");
   const Box box = bounds(poly, joints);
   PointGrid grid(box.minX, box.minY, box.maxX, box.maxY, r);
   for (int j = 0; j < joints.jointCount(); ++j) grid.add(jointAt(joints, j));

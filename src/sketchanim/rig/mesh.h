@@ -83,10 +83,11 @@ struct MeshResult {
 /// than 1e-5 spacings to an earlier joint is meshed at that joint's vertex,
 /// and a bone segment passing closer than 0.05 spacings to another mesh point
 /// (or, at an end, to the boundary) is left unconstrained, each with a
-/// warning. The refinement is bounded (4 steps per spacing^2 of area and per
-/// inserted point). Throws nothing for bad geometry: returns status Error with
+/// warning. The refinement is bounded (20,000 steps plus 4 per spacing^2 of
+/// area and per inserted point). Throws nothing for bad geometry: returns status Error with
 /// a message (fewer than 3 points, non-finite values, zero area, a joint
-/// farther outside, the refinement bound reached). Status Warning when some
+/// farther outside, a spacing below 1/6000 of the extent, the refinement
+/// bound reached). Status Warning when some
 /// bone samples were clipped or an input was repaired.
 /// Throws std::invalid_argument when options.check() does.
 MeshResult buildMesh(const Eigen::MatrixX2d& boundary, const Skeleton& skeleton,

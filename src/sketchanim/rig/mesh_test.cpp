@@ -371,6 +371,27 @@ TEST(Mesh, LongSpiralChainsFinish) {
       }
 }
 
+TEST(Mesh, JointsSplicedFromFarOutsideThatMakeTheBoundaryCrossItselfAreAnError) {
+  // A coarse diamond (spacing 70 px, so joints up to 140 px outside are
+  // spliced in): the spliced boundary crosses itself (found by fuzz_mesh).
+  Eigen::MatrixX2d b(4, 2);
+  b << 189.99954222934309, 100, 100, 189.99954222934309, 10.000457770656894, 100.00000000000001, 99.999999999999986,
+      58.776104371709771;
+  const Skeleton s = makeSkeleton(
+      {{100.06210421911956, 20.702983138780805}, {160.12863355458916, 61.050583657587552},
+       {160.1286335545883, 61.050583657587048},  {100.81763462466564, 190.57527968734618},
+       {160.01097993650805, 61.307518280061579}, {102.78717785552764, 22.548728315941517},
+       {189.16328838221449, 99.451657494659941}, {121.28483900057709, 145.87853757274854},
+       {133.98779278248264, 99.202716105897622}, {159.2752668752546, 130.27948732046366},
+       {96.879682612344553, 131.97695887693601}, {129.2338390875513, 40.461564536328524},
+       {125.17570763714048, 135.24666208896011}, {160.12863355149869, 61.050583667097825},
+       {98.380254825665673, 121.83886472877089}},
+      {{0, 1}, {1, 2}, {2, 3}, {0, 4}, {2, 5}, {3, 6}, {4, 7}, {5, 8}, {6, 9}, {7, 10}, {8, 11}, {9, 12}, {10, 13}, {11, 14}});
+  MeshResult r = buildMesh(b, s);
+  EXPECT_EQ(r.status, MeshResult::Status::Error);
+  EXPECT_NE(r.message.find("boundary crosses or touches itself"), std::string::npos) << r.message;
+}
+
 TEST(MeshOptions, CheckNamesTheFieldAndTheValue) {
   using sketchanim::testing::invalidArgumentMessage;
   EXPECT_EQ(invalidArgumentMessage([] { MeshOptions{}.check(); }), "");
