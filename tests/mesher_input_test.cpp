@@ -118,6 +118,7 @@ TEST_P(MesherInput, SegmentDebugWithNearCoincidentJointsFinishes) {
   expectFinished(r, dir, skeleton, out, {"D"});
   if (r.exitCode == 0) {
     EXPECT_TRUE(fs::exists(debug / "mesh.png")) << r.err;
+    EXPECT_NE(r.err.find("warning: " + skeleton + ": mesh: "), std::string::npos) << r.err;
   }
 }
 

@@ -446,6 +446,29 @@ TEST(Studio, LimitsGiveTheRightStatus) {
   EXPECT_EQ(s.get("/api/projects/" + id).status, 404);
 }
 
+// A JSON body nested 100,000 deep (200 KB) is refused before any recursive
+// walk, on every route that reads JSON, for a project that exists and one
+// that does not (404 before the body is read); the server lives on.
+TEST(Studio, DeeplyNestedJsonIsRefusedAndTheServerLives) {
+  Server s;
+  ASSERT_TRUE(s.running());
+  const std::string id = s.newProject();
+  const std::string deep = "{\"joints\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
+  const std::string deepArray = std::string(100000, '[') + std::string(100000, ']');
+  for (const std::string& body : {deep, deepArray}) {
+    for (const std::string& route : {"/skeleton", "/sketch-skeleton"}) {
+      Reply r = s.put("/api/projects/" + id + route, body);
+      EXPECT_EQ(r.status, 400) << route << ": " << r.body;
+      EXPECT_TRUE(isOneLineError(r)) << r.body;
+      EXPECT_NE(r.js().value("error", "").find("nested deeper than 64 levels"), std::string::npos) << r.body;
+      EXPECT_EQ(s.put("/api/projects/00000000000000000000000000000000" + route, body).status, 404);
+    }
+    EXPECT_EQ(s.post("/api/projects/" + id + "/animate", body).status, 400);
+  }
+  EXPECT_EQ(s.get("/api/projects/" + id).status, 200);
+  EXPECT_EQ(s.stop(), 0) << s.stderrText();
+}
+
 TEST(Studio, RefusesForeignHostAndOrigin) {
   Server s;
   ASSERT_TRUE(s.running());

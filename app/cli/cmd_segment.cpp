@@ -55,6 +55,7 @@ void writeSegmentDebug(const SegmentArgs& a, const LoadedImage& img, const cv::M
   std::string wrote = "mask_overlay.png";
   if (a.kind == "sketch" && sk.jointCount() > 0) {
     MeshResult m = buildMesh(boundary, sk);
+    if (m.status == MeshResult::Status::Warning) ctx.warn(a.skeleton + ": mesh: " + m.message);
     if (m.status != MeshResult::Status::Error) {
       writePng(p("mesh.png"), drawSkeleton(drawMesh(img.bgra, m.mesh.V, m.mesh.F), sk.joints, sk.bones));
       wrote += ", mesh.png";

@@ -339,7 +339,7 @@ void installUploadRoutes(httplib::Server& svr, Studio& studio) {
   svr.Put(std::string("/api/projects/") + kId + "/sketch",
           guardedReader([s](const Request& req, Response& res, const ContentReader& r) {
             const std::string id = req.matches[1];
-            s->project(id);  // 404 before reading a large body
+            s->requireProject(id);  // 404 before reading a large body
             Body b = readBody(r, s->options().maxImageBytes);
             if (b.tooLarge) throw ApiError(413, imageTooLarge(*s));
             sendJson(res, 200, s->putSketch(id, std::move(b.data)));
@@ -362,11 +362,13 @@ void installSkeletonRoutes(httplib::Server& svr, Studio& studio, const HttpOptio
   Studio* s = &studio;
   svr.Put(std::string("/api/projects/") + kId + "/skeleton",
           guardedReader([s, o](const Request& req, Response& res, const ContentReader& r) {
+            s->requireProject(req.matches[1]);  // 404 before reading the body
             json body = parseJsonBody(readBody(r, o.maxJsonBytes), o, false);
             sendJson(res, 200, s->putSkeleton(req.matches[1], body));
           }));
   svr.Put(std::string("/api/projects/") + kId + "/sketch-skeleton",
           guardedReader([s, o](const Request& req, Response& res, const ContentReader& r) {
+            s->requireProject(req.matches[1]);  // 404 before reading the body
             json body = parseJsonBody(readBody(r, o.maxJsonBytes), o, false);
             sendJson(res, 200, s->putSketchSkeleton(req.matches[1], body));
           }));
@@ -382,6 +384,7 @@ void installJobRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o
            }));
   svr.Post(std::string("/api/projects/") + kId + "/animate",
            guardedReader([s, o](const Request& req, Response& res, const ContentReader& r) {
+             s->requireProject(req.matches[1]);  // 404 before reading the body
              json body = parseJsonBody(readBody(r, o.maxJsonBytes), o, true);
              sendJson(res, 202, s->startAnimate(req.matches[1], body));
            }));

@@ -431,6 +431,11 @@ json Studio::createProject() {
   return {{"id", p->id}};
 }
 
+void Studio::requireProject(const std::string& id) {
+  std::lock_guard lk(m_);
+  findProject(id);
+}
+
 json Studio::project(const std::string& id) {
   std::lock_guard lk(m_);
   return projectJson(*findProject(id));

@@ -79,6 +79,9 @@ class Studio {
 
   json createProject();
   json project(const std::string& id);
+  /// Throws ApiError 404 when there is no project id: the routes call it
+  /// before reading a request's body, so a body for no project costs nothing.
+  void requireProject(const std::string& id);
   void deleteProject(const std::string& id);
 
   /// Decodes and stores the sketch (bytes of the upload).
