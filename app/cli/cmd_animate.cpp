@@ -29,7 +29,7 @@ int runAnimate(const AnimateArgs& a, Context& ctx) {
   std::vector<std::string> inputs{a.sketch,    a.video,          a.skeleton,  a.sketchMask,
                                   a.videoMask, a.sketchSkeleton, a.background};
   std::vector<std::string> outputs = a.outs;
-  outputs.insert(outputs.end(), {a.report, a.debug, a.preview});
+  outputs.push_back(a.report);
   ctx.guardOutputs(inputs, outputs, a.debug, kAnimateDebugFiles);
   ctx.guardOutputs(inputs, {}, a.preview, kAnimatePreviewFiles);
   for (const auto& out : a.outs) videoFormatFromPath(out);  // refuses an unknown extension before any work

@@ -77,7 +77,7 @@ cv::Mat correspondencePicture(const cv::Mat& frameBgr, const cv::Mat& sketchBgr,
 
 int runMap(const MapArgs& a, Context& ctx) {
   std::vector<std::string> inputs{a.sketch, a.frame, a.skeleton, a.sketchMask, a.frameMask};
-  ctx.guardOutputs(inputs, {a.out, a.posed, a.debug}, a.debug, kMapDebugFiles);
+  ctx.guardOutputs(inputs, {a.out, a.posed}, a.debug, kMapDebugFiles);
 
   const LoadedImage sketch = loadImage(a.sketch);
   // A video as --frame: frame 0, and the frames animate samples for its background model.

@@ -74,7 +74,7 @@ int runSegment(const SegmentArgs& a, Context& ctx) {
   std::vector<std::string> inputs{a.image};
   if (!a.skeleton.empty()) inputs.push_back(a.skeleton);
   if (!a.video.empty()) inputs.push_back(a.video);
-  ctx.guardOutputs(inputs, {a.out, a.debug}, a.debug, kSegmentDebugFiles);
+  ctx.guardOutputs(inputs, {a.out}, a.debug, kSegmentDebugFiles);
   if (!a.debug.empty()) makeDebugFolder(a.debug);
 
   LoadedImage img = loadImage(a.image);

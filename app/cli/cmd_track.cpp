@@ -26,7 +26,7 @@ struct TrackArgs {
 int runTrack(const TrackArgs& a, Context& ctx) {
   std::vector<std::string> inputs = {a.video, a.skeleton};
   if (!a.mask.empty()) inputs.push_back(a.mask);
-  ctx.guardOutputs(inputs, {a.out, a.debug}, a.debug, kTrackDebugFiles);
+  ctx.guardOutputs(inputs, {a.out}, a.debug, kTrackDebugFiles);
   if (!a.debug.empty()) makeDebugFolder(a.debug);
   const TrackOptions options = TrackOptions::preset(trackerModeFromString(a.tracker));
 

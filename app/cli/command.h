@@ -36,8 +36,9 @@ struct Context {
   /// io/run_guard.h) and checks each output (and --progress-file) before
   /// any work. Empty names are skipped.
   void guardOutputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs);
-  /// The same, with the files a --debug folder will receive (dir/name for
-  /// each name; none when dir is empty) checked as outputs too.
+  /// The same, with a --debug folder (made with its parents when written)
+  /// and the files it will receive (folder/name for each name) checked too;
+  /// nothing when folder is empty.
   void guardOutputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs,
                     const std::string& folder, const std::vector<std::string>& folderFiles);
 

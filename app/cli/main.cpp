@@ -79,12 +79,10 @@ void Context::guardOutputs(const std::vector<std::string>& inputs, const std::ve
                            const std::string& folder, const std::vector<std::string>& folderFiles) {
   guardOutputs(inputs, outputs);
   if (folder.empty()) return;
-  // The folder itself may not exist yet (it is created when written).
-  for (const auto& name : folderFiles) {
-    const std::string file = (std::filesystem::path(folder) / name).string();
-    sketchanim::refuseInputOverwrite(file, false);
-    sketchanim::refuseSpecialFile(file);
-  }
+  // The folder (and its parents) may not exist yet: it is created when written.
+  std::vector<std::string> paths{folder};
+  for (const auto& name : folderFiles) paths.push_back((std::filesystem::path(folder) / name).string());
+  for (const auto& path : paths) sketchanim::checkOutputName(path, inputs);
 }
 
 void Context::endProgress() {

@@ -38,7 +38,7 @@ std::string withoutTrailingSlash(const std::string& path) {
   return p.string();
 }
 
-void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs) {
+void checkOutputName(const std::string& out, const std::vector<std::string>& inputs) {
   if (out.empty()) throw InputError("output path is empty");
   for (const auto& in : inputs) {
     if (!in.empty() && samePath(out, in))
@@ -46,6 +46,10 @@ void checkOutputPath(const std::string& out, const std::vector<std::string>& inp
   }
   refuseInputOverwrite(out, false);
   refuseSpecialFile(out);
+}
+
+void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs) {
+  checkOutputName(out, inputs);
   fs::path parent = fs::path(withoutTrailingSlash(out)).parent_path();
   std::error_code ec;
   if (!parent.empty() && !fs::is_directory(parent, ec)) {

@@ -17,10 +17,12 @@ std::string readTextFile(const std::string& path, std::size_t maxBytes = 256u <<
 /// "dir/frames/" -> "dir/frames": the name a trailing slash gives a folder.
 std::string withoutTrailingSlash(const std::string& path);
 
-/// The early check of an output path, before any work: throws
+/// The early check of an output's name: throws
 /// InputError("<out>: output would overwrite the input ...") when out names
-/// one of inputs or a protected input (run_guard.h) however spelled, when out
-/// is a device, FIFO or socket, and when out's folder does not exist.
+/// one of inputs or a protected input (run_guard.h) however spelled, and
+/// when out is a device, FIFO or socket.
+void checkOutputName(const std::string& out, const std::vector<std::string>& inputs = {});
+/// checkOutputName, and an InputError when out's folder does not exist.
 void checkOutputPath(const std::string& out, const std::vector<std::string>& inputs = {});
 
 /// An output file written under a temporary name beside its final name and
