@@ -15,6 +15,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdlib>
@@ -23,6 +24,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -56,7 +58,7 @@ std::string lower(std::string s) {
 
 /// One request on a fresh connection (Connection: close), read to EOF.
 Reply http(int port, const std::string& method, const std::string& target, const std::string& body = "",
-           const std::map<std::string, std::string>& extra = {}) {
+           const std::map<std::string, std::string>& extra = {}, uint32_t address = INADDR_LOOPBACK) {
   Reply r;
   int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   if (fd < 0) return r;
@@ -65,7 +67,7 @@ Reply http(int port, const std::string& method, const std::string& target, const
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
   addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_addr.s_addr = htonl(address);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
     ::close(fd);
     return r;
@@ -108,6 +110,29 @@ Reply http(int port, const std::string& method, const std::string& target, const
     lineEnd = next;
   }
   return r;
+}
+
+/// The command lines of parent's child processes now (from /proc), with
+/// their arguments separated by spaces.
+std::vector<std::string> childCommandLines(pid_t parent) {
+  std::vector<std::string> lines;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator("/proc", ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    const std::string stat = readFile(e.path() / "stat");
+    const auto close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 2));
+    std::string state;
+    long ppid = 0;
+    rest >> state >> ppid;
+    if (ppid != parent) continue;
+    std::string cmd = readFile(e.path() / "cmdline");
+    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
+    if (!cmd.empty()) lines.push_back(cmd);
+  }
+  return lines;
 }
 
 // ---------------------------------------------------------------- server --
@@ -183,6 +208,7 @@ class Server {
   }
 
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   bool running() const { return pid_ > 0 && port_ > 0; }
   std::string stderrText() const { return readFile(dir_ / "stderr.txt"); }
   fs::path workdir() const { return dir_ / "work"; }
@@ -456,7 +482,7 @@ TEST(Studio, DeeplyNestedJsonIsRefusedAndTheServerLives) {
   const std::string deep = "{\"joints\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
   const std::string deepArray = std::string(100000, '[') + std::string(100000, ']');
   for (const std::string& body : {deep, deepArray}) {
-    for (const std::string& route : {"/skeleton", "/sketch-skeleton"}) {
+    for (const std::string route : {"/skeleton", "/sketch-skeleton"}) {
       Reply r = s.put("/api/projects/" + id + route, body);
       EXPECT_EQ(r.status, 400) << route << ": " << r.body;
       EXPECT_TRUE(isOneLineError(r)) << r.body;
@@ -484,6 +510,123 @@ TEST(Studio, RefusesForeignHostAndOrigin) {
   EXPECT_EQ(http(s.port(), "POST", "/api/projects", "",
                  {{"Origin", "http://127.0.0.1:" + std::to_string(s.port())}}).status,
             201);
+}
+
+TEST(Studio, AnswersOnAnyLoopbackAddressItServesAndOnlyToItsOwnPage) {
+  Server s({"--host", "127.0.0.2"});
+  ASSERT_TRUE(s.running()) << s.stderrText();
+  const std::string port = std::to_string(s.port());
+  const uint32_t addr = 0x7F000002;  // 127.0.0.2
+  EXPECT_EQ(http(s.port(), "GET", "/api/stages", "", {{"Host", "127.0.0.2:" + port}}, addr).status, 200);
+  EXPECT_EQ(http(s.port(), "POST", "/api/projects", "", {{"Host", "127.0.0.2:" + port}, {"Origin", "http://127.0.0.2:" + port}},
+                 addr)
+                .status,
+            201);
+  // Another web app on this machine (another port, or https) is not this page.
+  for (const std::string& origin : std::vector<std::string>{"http://127.0.0.2:" + std::to_string(s.port() + 1),
+                                                            "http://localhost:1", "https://127.0.0.2:" + port,
+                                                            "http://127.0.0.2", "http://127.0.0.2:x"}) {
+    Reply r = http(s.port(), "POST", "/api/projects", "", {{"Host", "127.0.0.2:" + port}, {"Origin", origin}}, addr);
+    EXPECT_EQ(r.status, 403) << origin;
+  }
+  EXPECT_EQ(http(s.port(), "GET", "/", "", {{"Host", "evil.example.com"}}, addr).status, 403);
+}
+
+TEST(Studio, ThePageCannotBeFramedBySomeoneElse) {
+  Server s;
+  ASSERT_TRUE(s.running());
+  for (const char* target : {"/", "/api/stages", "/no-such-thing"}) {
+    Reply r = s.get(target);
+    EXPECT_EQ(r.headers["x-frame-options"], "DENY") << target;
+    EXPECT_NE(r.headers["content-security-policy"].find("frame-ancestors 'none'"), std::string::npos) << target;
+    EXPECT_EQ(r.headers["x-content-type-options"], "nosniff") << target;
+  }
+}
+
+TEST(Studio, RangesOutsideAFileAre416) {
+  REQUIRE_INPUTS();
+  Server s;
+  ASSERT_TRUE(s.running());
+  const std::string id = s.newProject();
+  ASSERT_EQ(s.put("/api/projects/" + id + "/sketch", inputs().sketch).status, 200);
+  const std::string url = "/api/projects/" + id + "/sketch.png";
+  const std::size_t size = s.get(url).body.size();
+  ASSERT_GT(size, 10u);
+  for (const std::string& range : std::vector<std::string>{"bytes=" + std::to_string(size) + "-",
+                                                           "bytes=999999999999-", "bytes=9-2", "bytes=0-1,99999999999-"}) {
+    Reply r = http(s.port(), "GET", url, "", {{"Range", range}});
+    EXPECT_EQ(r.status, 416) << range;
+    if (range != "bytes=9-2") {  // malformed: httplib refuses it before the route
+      EXPECT_EQ(r.headers["content-range"], "bytes */" + std::to_string(size)) << range;
+    }
+    EXPECT_LT(r.body.size(), 1000u);
+  }
+  Reply part = http(s.port(), "GET", url, "", {{"Range", "bytes=0-9"}});
+  EXPECT_EQ(part.status, 206);
+  EXPECT_EQ(part.body.size(), 10u);
+  Reply tail = http(s.port(), "GET", url, "", {{"Range", "bytes=-4"}});
+  EXPECT_EQ(tail.status, 206);
+  EXPECT_EQ(tail.body.size(), 4u);
+}
+
+TEST(Studio, ATooLargeUploadRefusedBeforeItsBodyClosesTheConnection) {
+  // "Expect: 100-continue" with a too-large length is answered 413 at once;
+  // what the client sends next is never read as a request.
+  Server s({"--max-image-mb", "1"});
+  ASSERT_TRUE(s.running());
+  const std::string id = s.newProject();
+  int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  timeval tv{20, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(s.port()));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  const std::string head = "PUT /api/projects/" + id + "/sketch HTTP/1.1\r\nHost: 127.0.0.1\r\nExpect: 100-continue\r\n"
+                           "Content-Length: 50000000\r\n\r\n";
+  ASSERT_EQ(::send(fd, head.data(), head.size(), MSG_NOSIGNAL), static_cast<ssize_t>(head.size()));
+  std::string got;
+  char buf[4096];
+  while (got.find("\r\n\r\n") == std::string::npos) {
+    ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) break;
+    got.append(buf, static_cast<std::size_t>(n));
+  }
+  EXPECT_EQ(got.rfind("HTTP/1.1 413", 0), 0u) << got;
+  // A "body" that is a request of its own: it must get no answer.
+  const std::string smuggled = "GET /api/stages HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  (void)::send(fd, smuggled.data(), smuggled.size(), MSG_NOSIGNAL);
+  std::string after;
+  for (;;) {
+    ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) break;
+    after.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  EXPECT_EQ(after.find("HTTP/1.1 200"), std::string::npos) << after;
+}
+
+TEST(Studio, TheWorkFolderIsPrivateAndAnEarlierServersProjectsAreRemoved) {
+  const fs::path work = fs::path(SKETCHANIM_TEST_TMP) / "studio_workdir_reuse";
+  std::error_code ec;
+  fs::remove_all(work, ec);
+  const std::string oldId(32, 'a');
+  fs::create_directories(work / oldId / "jobs");
+  writeFile(work / oldId / "sketch.png", "old");
+  fs::create_directories(work / (".trash-" + std::string(32, 'b')));
+  writeFile(work / "notes.txt", "the user's own file");
+  fs::permissions(work, fs::perms::all, fs::perm_options::replace);
+  Server s({"--workdir", work.string()}, (fs::path(SKETCHANIM_TEST_TMP) / "studio_tmp").string());
+  ASSERT_TRUE(s.running()) << s.stderrText();
+  EXPECT_FALSE(fs::exists(work / oldId));
+  EXPECT_FALSE(fs::exists(work / (".trash-" + std::string(32, 'b'))));
+  EXPECT_EQ(readFile(work / "notes.txt"), "the user's own file");
+  EXPECT_EQ(fs::status(work).permissions() & fs::perms::all, fs::perms::owner_all);
+  const std::string id = s.newProject();
+  EXPECT_TRUE(fs::is_directory(work / id));
+  EXPECT_EQ(s.stop(), 0);
 }
 
 TEST(Studio, WholeFlowFramesSkeletonMapAnimateAndDownloads) {
@@ -557,6 +700,15 @@ TEST(Studio, WholeFlowFramesSkeletonMapAnimateAndDownloads) {
   EXPECT_EQ(s.post(p + "/animate", R"({"background": "../../etc/passwd"})").status, 400);
   Reply a = s.post(p + "/animate", R"({"tracker": "fast", "size": 128})");
   ASSERT_EQ(a.status, 202) << a.body;
+  // While the job runs, its command line (which every local user can read
+  // with ps) names no project: the project id is the studio's access key.
+  std::vector<std::string> seen;
+  for (int i = 0; i < 600 && seen.empty(); ++i) {
+    seen = childCommandLines(s.pid());
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_FALSE(seen.empty()) << "no job process was seen";
+  for (const auto& cmd : seen) EXPECT_EQ(cmd.find(id), std::string::npos) << cmd;
   json aj = s.waitJob(a.js().value("job", ""));
   ASSERT_EQ(aj.value("state", ""), "done") << aj.dump() << "\n" << s.stderrText();
   EXPECT_EQ(aj["kind"], "animate");

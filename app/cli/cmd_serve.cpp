@@ -110,6 +110,7 @@ int runServe(const ServeArgs& a, Context& ctx) {
   httplib::Server svr;
   HttpOptions ho;
   ho.loopbackOnly = loopback;
+  ho.servedHost = a.host;
   installRoutes(svr, *studioPtr, ho);
 
   auto cleanup = [&] {
@@ -134,6 +135,7 @@ int runServe(const ServeArgs& a, Context& ctx) {
     throw inputError("--port " + std::to_string(a.port),
                      "cannot listen on " + a.host + ":" + std::to_string(a.port) + " (in use? try --port 0)");
   }
+  ho.servedPort->store(port);
   studioPtr->start();
 
   std::atomic<bool> quitting{false}, listenReturned{false};

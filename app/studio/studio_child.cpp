@@ -64,6 +64,7 @@ pid_t spawnChild(const ChildSpec& spec) {
     throw std::runtime_error("cannot create the job's error file");
   }
   int in = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  const char* workingDir = spec.workingDir.empty() ? nullptr : spec.workingDir.c_str();
 
   rlimit as{}, cpu{}, core{};
   bool limitAs = spec.memoryMb > 0;
@@ -94,6 +95,8 @@ pid_t spawnChild(const ChildSpec& spec) {
     ::signal(SIGPIPE, SIG_DFL);
     ::signal(SIGINT, SIG_DFL);
     ::signal(SIGTERM, SIG_DFL);
+    ::signal(SIGHUP, SIG_DFL);
+    if (workingDir && ::chdir(workingDir) != 0) childFail("cannot enter the job's folder");
     core.rlim_cur = core.rlim_max = 0;
     ::setrlimit(RLIMIT_CORE, &core);
     if (limitAs && ::setrlimit(RLIMIT_AS, &as) != 0) childFail("cannot set the memory limit");

@@ -15,6 +15,10 @@ std::string selfExecutable();
 
 struct ChildSpec {
   std::vector<std::string> argv;  ///< argv[0] is the program path
+  /// The child's working folder ("" = the server's). Jobs run in their own
+  /// folder with relative paths, so their command lines (visible to every
+  /// local user in ps) carry no project id.
+  std::string workingDir;
   std::string stdoutPath;         ///< created/truncated
   std::string stderrPath;         ///< created/truncated
   long memoryMb = 0;              ///< RLIMIT_AS in MiB, 0 = none (never set under ASan)
@@ -23,7 +27,8 @@ struct ChildSpec {
 
 /// Starts the child (fork + execv) as the leader of a new process group.
 /// The child gets stdin from /dev/null, an empty signal mask, default
-/// SIGPIPE/SIGINT/SIGTERM handling, no core dumps and no other open files.
+/// SIGPIPE/SIGINT/SIGTERM/SIGHUP handling, no core dumps and no other open
+/// files, in spec.workingDir when given.
 /// Throws std::runtime_error when the output files or the fork fail; an
 /// exec failure shows as exit code 127 with a line in the stderr file.
 pid_t spawnChild(const ChildSpec& spec);

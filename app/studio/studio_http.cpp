@@ -78,6 +78,20 @@ std::string contentType(const std::string& path) {
   return "application/octet-stream";
 }
 
+/// True when every range of the request lies inside a file of size bytes
+/// (RFC 9110 14.1.2: a first position at or past the end is unsatisfiable).
+bool rangesFit(const Request& req, std::size_t size) {
+  for (const auto& [first, last] : req.ranges) {
+    if (first < 0) {  // suffix range "-N"
+      if (last <= 0) return false;
+      continue;
+    }
+    if (static_cast<std::size_t>(first) >= size) return false;
+    if (last >= 0 && last < first) return false;
+  }
+  return true;
+}
+
 /// Serves a file: opened now (a later replacement or deletion does not
 /// disturb the download), streamed when large.
 void sendFile(const Request& req, Response& res, const std::string& path, const std::string& downloadName) {
@@ -88,11 +102,21 @@ void sendFile(const Request& req, Response& res, const std::string& path, const 
     sendError(res, 404, "the file does not exist (any more)");
     return;
   }
-  res.status = 200;
+  const auto size = static_cast<std::size_t>(st.st_size);
+  if (!rangesFit(req, size)) {
+    ::close(fd);
+    // httplib applies a request's ranges to whatever body the response has;
+    // this answer is for the whole request (the Request object itself is not
+    // const: httplib hands it to the handler as const&).
+    const_cast<Request&>(req).ranges.clear();
+    res.set_header("Content-Range", "bytes */" + std::to_string(size));
+    sendError(res, 416, "the range is outside the file (" + std::to_string(size) + " bytes)");
+    return;
+  }
+  res.status = req.ranges.empty() ? 200 : 206;
   res.set_header("Cache-Control", "no-cache");
   if (req.has_param("download") && req.get_param_value("download") == "1")
     res.set_header("Content-Disposition", "attachment; filename=\"" + downloadName + "\"");
-  const auto size = static_cast<std::size_t>(st.st_size);
   const std::string type = contentType(downloadName);
   if (size <= (4u << 20)) {
     std::string body(size, '\0');
@@ -264,6 +288,13 @@ void installErrorHandlers(httplib::Server& svr, Studio& studio) {
   });
 }
 
+/// A 413 before the body was read: the connection is closed after it, so a
+/// body the client sends anyway is never read as the next request.
+void refuseTooLarge(Response& res, const std::string& message) {
+  res.set_header("Connection", "close");
+  sendError(res, 413, message);
+}
+
 /// Refuses an upload that says it is too large before its body is sent.
 void installEarlySizeCheck(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
   Studio* s = &studio;
@@ -275,37 +306,59 @@ void installEarlySizeCheck(httplib::Server& svr, Studio& studio, const HttpOptio
       return 100;
     }
     if (endsWith(req.path, "/sketch") && length > s->options().maxImageBytes) {
-      sendError(res, 413, imageTooLarge(*s));
+      refuseTooLarge(res, imageTooLarge(*s));
       return 413;
     }
     if (endsWith(req.path, "/video") && length > s->options().maxVideoBytes) {
-      sendError(res, 413, videoTooLarge(*s));
+      refuseTooLarge(res, videoTooLarge(*s));
       return 413;
     }
     if (!endsWith(req.path, "/sketch") && !endsWith(req.path, "/video") && length > o.maxJsonBytes) {
-      sendError(res, 413, "the request body is larger than " + mb(o.maxJsonBytes));
+      refuseTooLarge(res, "the request body is larger than " + mb(o.maxJsonBytes));
       return 413;
     }
     return 100;
   });
 }
 
-/// Answers only requests for this machine (Host) from this machine (Origin).
-void installLoopbackGuard(httplib::Server& svr) {
-  svr.set_pre_routing_handler([](const Request& req, Response& res) {
-    const std::string host = hostPart(req.get_header_value("Host"));
-    const bool hostOk = host == "localhost" || host == "127.0.0.1" || host == "[::1]";
+/// The port of an Origin ("http://host:port"; 80 when absent), -1 when it is
+/// not a number.
+int originPort(const std::string& origin) {
+  std::string v = origin;
+  if (auto scheme = v.find("://"); scheme != std::string::npos) v = v.substr(scheme + 3);
+  const auto close = v.rfind(']');
+  const auto colon = v.rfind(':');
+  if (colon == std::string::npos || (close != std::string::npos && colon < close)) return 80;
+  const std::string digits = v.substr(colon + 1);
+  if (digits.empty() || digits.size() > 5 || digits.find_first_not_of("0123456789") != std::string::npos) return -1;
+  return std::stoi(digits);
+}
+
+/// Answers only requests for this machine (Host) from this server's own page
+/// (Origin: this machine and the served port, over http).
+void installLoopbackGuard(httplib::Server& svr, const HttpOptions& o) {
+  const std::string served = lower(o.servedHost.find(':') != std::string::npos && o.servedHost[0] != '['
+                                       ? "[" + o.servedHost + "]"
+                                       : o.servedHost);
+  auto isThisMachine = [served](const std::string& h) {
+    return h == "localhost" || h == "127.0.0.1" || h == "[::1]" || h == served;
+  };
+  const std::shared_ptr<std::atomic<int>> port = o.servedPort;
+  svr.set_pre_routing_handler([isThisMachine, port, served](const Request& req, Response& res) {
+    const bool hostOk = isThisMachine(lower(hostPart(req.get_header_value("Host"))));
     bool originOk = true;
     if (req.has_header("Origin")) {
-      const std::string origin = req.get_header_value("Origin");
-      const std::string oh = hostPart(origin);
-      originOk = oh == "localhost" || oh == "127.0.0.1" || oh == "[::1]";
+      const std::string origin = lower(req.get_header_value("Origin"));
+      const int served = port->load();
+      originOk = origin.rfind("http://", 0) == 0 && isThisMachine(hostPart(origin)) &&
+                 (served == 0 || originPort(origin) == served);
     }
     if (hostOk && originOk) return httplib::Server::HandlerResponse::Unhandled;
     res.set_header("Connection", "close");
     sendError(res, 403,
               hostOk ? "requests from other sites are refused (Origin is not this machine)"
-                     : "this server only answers to localhost, 127.0.0.1 or [::1] (Host header refused)");
+                     : "this server only answers to localhost, 127.0.0.1, [::1] or " + served +
+                           " (Host header refused)");
     return httplib::Server::HandlerResponse::Handled;
   });
 }
@@ -431,9 +484,18 @@ bool isLoopbackHost(const std::string& host) {
 void installRoutes(httplib::Server& svr, Studio& studio, const HttpOptions& o) {
   const auto& so = studio.options();
   svr.set_payload_max_length(std::max({so.maxImageBytes, so.maxVideoBytes, o.maxJsonBytes}) + 1);
+  // One request per connection: httplib decides to keep a connection from
+  // the request alone, so after a refusal sent before the body was read (413
+  // to "Expect: 100-continue", 403) the body would be read as the next
+  // request. Connections on this machine are cheap.
+  svr.set_keep_alive_max_count(1);
+  // No other site may frame the page (clickjacking); files are what they say.
+  svr.set_default_headers({{"X-Frame-Options", "DENY"},
+                           {"Content-Security-Policy", "frame-ancestors 'none'"},
+                           {"X-Content-Type-Options", "nosniff"}});
   installErrorHandlers(svr, studio);
   installEarlySizeCheck(svr, studio, o);
-  if (o.loopbackOnly) installLoopbackGuard(svr);
+  if (o.loopbackOnly) installLoopbackGuard(svr, o);
   // The routes, in the order httplib tries them: the page's catch-all last.
   installStageRoute(svr);
   installProjectRoutes(svr, studio);

@@ -3,6 +3,8 @@
 // page (web_assets.h). JSON errors everywhere; an exception in a handler is a
 // 500 JSON answer, never a crash.
 #pragma once
+#include <atomic>
+#include <memory>
 #include <string>
 
 namespace httplib {
@@ -18,6 +20,12 @@ struct HttpOptions {
   /// [::1] with 403: protects a loopback server against DNS rebinding and
   /// cross-site requests.
   bool loopbackOnly = true;
+  /// The address the server listens on (--host), also accepted as Host and
+  /// Origin by the loopback guard (127.0.0.2 is this machine too).
+  std::string servedHost = "127.0.0.1";
+  /// The port the page is served from, once bound (0 = not known yet): an
+  /// Origin must name it, so another local web app is refused.
+  std::shared_ptr<std::atomic<int>> servedPort = std::make_shared<std::atomic<int>>(0);
   std::size_t maxJsonBytes = 4u << 20;  ///< JSON request bodies larger than this -> 413
 };
 

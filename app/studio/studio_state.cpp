@@ -86,6 +86,8 @@ struct Studio::Job {
   fs::path inDir() const { return dir / "in"; }    // links to the project's files the job reads
   fs::path outDir() const { return dir / "out"; }  // what the child writes (frames: dir/frames)
   fs::path videoInput(const Project& p) const { return inDir() / ("video." + p.videoType); }
+  // A path of the job as its child sees it: the child runs in dir.
+  fs::path relative(const fs::path& path) const { return path.lexically_relative(dir); }
 };
 
 namespace {
@@ -341,10 +343,34 @@ Studio::Studio(StudioOptions options) : opt_(std::move(options)) {
 
 Studio::~Studio() { stop(); }
 
+namespace {
+
+bool isProjectId(const std::string& name) {
+  return name.size() == 32 && name.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
+}  // namespace
+
+// The work folder is the owner's alone (0700: a project's id is its only
+// access key), and what an earlier server on it left (projects, trash; it
+// crashed or was killed) is removed: projects do not outlive their server.
+void Studio::prepareWorkdir() {
+  std::error_code ec;
+  fs::create_directories(opt_.workdir, ec);
+  fs::permissions(opt_.workdir, fs::perms::owner_all, fs::perm_options::replace, ec);
+  std::vector<fs::path> stale;
+  for (const auto& e : fs::directory_iterator(opt_.workdir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (isProjectId(name) || (name.rfind(".trash-", 0) == 0 && isProjectId(name.substr(7)))) stale.push_back(e.path());
+  }
+  for (const auto& p : stale) fs::remove_all(p, ec);
+}
+
 void Studio::start() {
   std::lock_guard lk(m_);
   if (started_) return;
   started_ = true;
+  prepareWorkdir();
   for (int i = 0; i < opt_.jobs; ++i) workers_.emplace_back([this] { workerLoop(); });
   janitor_ = std::thread([this] { janitorLoop(); });
 }
@@ -862,9 +888,8 @@ StderrSummary readStderr(const fs::path& file, const Scrub& scrub) {
 
 /// The texts of a job's paths in its messages, each with what to show instead
 /// (replaced in this order, so paths come before the folders that hold them).
-Scrub pathsToHide(const fs::path& jobDir, const fs::path& projectDir, const StudioOptions& opt,
-                  const fs::path& video, int restFrame) {
-  const fs::path in = jobDir / "in", out = jobDir / "out";
+Scrub pathsToHide(const fs::path& projectDir, const StudioOptions& opt, const fs::path& video, int restFrame) {
+  const fs::path in = "in", out = "out";
   return {{video.string(), "video"},
           {(in / "sketch.png").string(), "sketch"},
           {(in / "sketch_skeleton.json").string(), "sketch skeleton"},
@@ -873,7 +898,6 @@ Scrub pathsToHide(const fs::path& jobDir, const fs::path& projectDir, const Stud
           {(out / "results").string() + "/", ""},
           {(out / "preview").string(), "preview"},
           {out.string() + "/", ""},
-          {jobDir.string() + "/", ""},
           {projectDir.string() + "/", ""},
           {opt.workdir.string() + "/", ""},
           {opt.executable, "sketchanim"}};
@@ -1044,7 +1068,7 @@ bool Studio::claimJob(Job& j) {
 void Studio::prepareInputs(Job& j, const Project& p) {
   fs::create_directories(j.inDir());
   fs::create_directories(j.outDir());
-  j.scrub = pathsToHide(j.dir, p.dir, opt_, j.videoInput(p), p.restFrame);
+  j.scrub = pathsToHide(p.dir, opt_, j.relative(j.videoInput(p)), p.restFrame);
   if (j.kind == JobKind::Frames) {
     if (p.videoType.empty() || p.videoJob != j.id) throw std::runtime_error("a newer video was uploaded");
     linkOrCopy(p.videoPath(), j.videoInput(p));
@@ -1065,14 +1089,15 @@ void Studio::prepareInputs(Job& j, const Project& p) {
 
 // Our own binary with the job kind as its subcommand, on the job's files.
 std::vector<std::string> Studio::commandLine(const Job& j, const Project& p) const {
-  std::vector<std::string> argv{opt_.executable, "--progress-file", (j.dir / "progress.txt").string(),
-                                std::string(jobKindName(j.kind))};
+  // Paths relative to the job's folder, where the child runs (startChild).
+  std::vector<std::string> argv{opt_.executable, "--progress-file", "progress.txt", std::string(jobKindName(j.kind))};
+  const fs::path in = j.relative(j.inDir()), out = j.relative(j.outDir()), video = j.relative(j.videoInput(p));
   std::vector<std::string> args;
   switch (j.kind) {
-    case JobKind::Frames: args = framesArguments(j.videoInput(p), j.dir / "frames", opt_.maxFrames); break;
-    case JobKind::Map: args = mapArguments(j.inDir(), j.outDir()); break;
+    case JobKind::Frames: args = framesArguments(video, "frames", opt_.maxFrames); break;
+    case JobKind::Map: args = mapArguments(in, out); break;
     case JobKind::Animate:
-      args = animateArguments(j.inDir(), j.outDir(), j.videoInput(p), p.restFrame, j.hadSketchSkeleton, j.options);
+      args = animateArguments(in, out, video, p.restFrame, j.hadSketchSkeleton, j.options);
       break;
   }
   argv.insert(argv.end(), args.begin(), args.end());
@@ -1085,6 +1110,7 @@ std::vector<std::string> Studio::commandLine(const Job& j, const Project& p) con
 pid_t Studio::startChild(Job& j, const std::vector<std::string>& argv) {
   ChildSpec spec;
   spec.argv = argv;
+  spec.workingDir = j.dir.string();
   spec.stdoutPath = (j.dir / "stdout.txt").string();
   spec.stderrPath = (j.dir / "stderr.txt").string();
   spec.memoryMb = opt_.jobMemoryMb;

@@ -140,6 +140,7 @@ class Studio {
   void finishJob(Job& j, Project* p, bool ok, const std::string& error);
   void log(const std::string& line) const;
   void trash(const std::filesystem::path& path);  // locked: moves aside for removal
+  void prepareWorkdir();
   void emptyTrash();                               // unlocked
 
   StudioOptions opt_;
