@@ -56,7 +56,10 @@ TEST(FitAffineCauchy, RecoversAKnownAffineDespiteOutliers) {
   EXPECT_LT((fit.b - b).norm(), 0.25) << fit.b.transpose();
   // Least squares without the Cauchy weights is dragged by the outliers.
   Eigen::MatrixXd H(p.d.size(), 3), Q(p.d.size(), 2);
-  for (std::size_t k = 0; k < p.d.size(); ++k) H.row(k) << p.d[k].x(), p.d[k].y(), 1, Q.row(k) = p.q[k].transpose();
+  for (std::size_t k = 0; k < p.d.size(); ++k) {
+    H.row(k) << p.d[k].x(), p.d[k].y(), 1;
+    Q.row(k) = p.q[k].transpose();
+  }
   const Eigen::MatrixXd X = H.colPivHouseholderQr().solve(Q);
   EXPECT_GT((X.row(2).transpose() - b).norm(), 1.0);
 }
