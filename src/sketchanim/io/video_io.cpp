@@ -715,8 +715,7 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, const V
 
 VideoWriter::VideoWriter(const std::string& path, const VideoWriteOptions& options)
     : impl_(std::make_unique<Impl>()) {
-  std::string p = path;
-  while (p.size() > 1 && p.back() == '/') p.pop_back();
+  const std::string p = withoutTrailingSlash(path);
   impl_->path = p;
   impl_->format = videoFormatFromPath(p);
   if (!(options.fps > 0 && options.fps <= 1000)) throw inputError(p, "bad frame rate " + std::to_string(options.fps));
